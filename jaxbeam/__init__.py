@@ -1,0 +1,40 @@
+"""jaxbeam: differentiable free-vibration and control model of thin-walled composite wing beams.
+
+Librescu–Song thin-walled beam theory as laid out in Yildiz (2015): materials → laminate (A, B, D,
+shear) → closed single-cell section (a_ij, b_i) → extended-Galerkin M, K → eigen-analysis. Every step is
+a pure JAX function over frozen pytrees: jit-compiled, vmappable over designs and differentiable.
+
+Importing jaxbeam enables float64 and guards against a CPU LAPACK deadlock (see :mod:`jaxbeam._config`).
+"""
+
+from . import _config  # noqa: F401  (must run before anything touches JAX)
+from .beam import Beam, beam, box_beam, check_beam, diamond_beam
+from .eigen import eigh_safe, generalized_eigh
+from .examples import EXAMPLES, box_beam_table_3_1, diamond_wing, uniform_laminate
+from .galerkin import MODELS, assemble
+from .laminate import Laminate, LaminateStiffness, hoop_free_stiffness, laminate, laminate_stiffness
+from .materials import (
+    GRAPHITE_EPOXY_IMPERIAL,
+    GRAPHITE_EPOXY_TABLE_3_1,
+    MATERIALS,
+    Orthotropic,
+    get_material,
+    isotropic,
+    orthotropic,
+)
+from .modes import Modes, frequencies, matrices, modes
+from .section import SectionProperties, box_points, diamond_points, section_properties
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Beam", "beam", "box_beam", "diamond_beam", "check_beam",
+    "eigh_safe", "generalized_eigh",
+    "EXAMPLES", "box_beam_table_3_1", "diamond_wing", "uniform_laminate",
+    "MODELS", "assemble",
+    "Laminate", "LaminateStiffness", "laminate", "laminate_stiffness", "hoop_free_stiffness",
+    "Orthotropic", "orthotropic", "isotropic", "get_material", "MATERIALS",
+    "GRAPHITE_EPOXY_TABLE_3_1", "GRAPHITE_EPOXY_IMPERIAL",
+    "Modes", "modes", "frequencies", "matrices",
+    "SectionProperties", "section_properties", "box_points", "diamond_points",
+]
