@@ -156,22 +156,22 @@ def check_admissible(mat: Orthotropic) -> None:
     for k in ("nu12", "nu13", "nu23"):
         if not np.all(np.isfinite(vals[k])):
             raise ValueError(f"{k}={vals[k]!r} must be finite")
+    show = lambda v: repr(v.item()) if v.ndim == 0 else np.array2string(v, separator=", ")  # noqa: E731
     pairs = (("nu12", "E1", "E2"), ("nu13", "E1", "E3"), ("nu23", "E2", "E3"))
     for nu, Ei, Ej in pairs:
         limit = np.sqrt(vals[Ei] / vals[Ej])
         if np.any(np.abs(vals[nu]) >= limit):
             raise ValueError(
-                f"inadmissible Poisson ratio {nu}={vals[nu]!r}: the compliance is positive definite only if "
-                f"|{nu}| < sqrt({Ei}/{Ej}) = {limit!r}"
+                f"inadmissible Poisson ratio {nu}={show(vals[nu])}: the compliance is positive definite only if "
+                f"|{nu}| < sqrt({Ei}/{Ej}) = {show(limit)}"
             )
     S = np.asarray(compliance(Orthotropic(**{k: jnp.asarray(v) for k, v in vals.items()})))
     eig = np.linalg.eigvalsh(S[..., :3, :3])
     if np.any(eig <= 0):
         raise ValueError(
-            "inadmissible Poisson ratios nu12={nu12!r}, nu13={nu13!r}, nu23={nu23!r}: the normal compliance "
-            "block is not positive definite (1 - nu12*nu21 - nu23*nu32 - nu13*nu31 - 2*nu21*nu32*nu13 <= 0)".format(
-                **vals
-            )
+            f"inadmissible Poisson ratios nu12={show(vals['nu12'])}, nu13={show(vals['nu13'])}, "
+            f"nu23={show(vals['nu23'])}: the normal compliance block is not positive definite "
+            "(1 - nu12*nu21 - nu23*nu32 - nu13*nu31 - 2*nu21*nu32*nu13 <= 0)"
         )
 
 

@@ -1,0 +1,152 @@
+"""``jaxbeam`` command line: a thin argparse front end (all numerics live in the library).
+
+Subcommands: ``modes``, ``section``, ``validate`` and, where their modules are present, ``timoshenko``
+(:mod:`jaxbeam.cli_timoshenko`) and the control commands of :mod:`jaxbeam.cli_control`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+
+import numpy as np
+
+
+def _add_design_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("design", nargs="?", help="DESIGN.toml (see README)")
+    p.add_argument("--example", choices=["box-beam", "diamond-wing"], help="a built-in thesis design instead of a file")
+    p.add_argument("--ply-angle", type=float, default=None, metavar="DEG", help="[theta]6 ply angle for --example (deg, default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def load_design_from_args(args):
+    """The :class:`~jaxbeam.design.Design` named by ``design`` or ``--example`` (exactly one)."""
+    from .design import example_design, load_design
+
+    if (args.design is None) == (args.example is None):
+        raise ValueError("give either a DESIGN.toml file or --example NAME (not both)")
+    if args.example is not None:
+        return example_design(args.example, 0.0 if args.ply_angle is None else args.ply_angle)
+    if args.ply_angle is not None:
+        raise ValueError("--ply-angle applies to --example only; set angles_deg in the design file")
+    return load_design(args.design)
+
+
+def _cmd_modes(args) -> int:
+    from .modes import modes
+
+    d = load_design_from_args(args)
+    m = modes(d.beam, n_terms=args.n_terms, model=args.model)
+    f = np.asarray(m.frequencies)
+    labels = m.labels()
+    k = min(args.count, f.size)
+    if args.json:
+        print(json.dumps({"frequencies_rad_s": f[:k].tolist(), "labels": labels[:k], "n_terms": args.n_terms, "model": args.model}))
+        return 0
+    print(f"{d.source}: {args.model} model, n_terms = {args.n_terms}")
+    print(f"{'mode':>4}  {'omega (rad/s)':>14}  {'f (Hz)':>12}  label        energy shares ({', '.join(m.groups)})")
+    shares = m.cluster_shares()
+    for i in range(k):
+        sh = " ".join(f"{s:5.3f}" for s in shares[i])
+        print(f"{i + 1:>4}  {f[i]:14.4f}  {f[i] / (2 * np.pi):12.4f}  {labels[i]:<11}  {sh}")
+    return 0
+
+
+def _cmd_section(args) -> int:
+    from .section import STRAIN_NAMES
+
+    d = load_design_from_args(args)
+    sec = d.beam.section()
+    a, b = np.asarray(sec.a), np.asarray(sec.b)
+    out = {
+        "a": {f"a{i + 1}{j + 1}": float(a[i, j]) for i in range(7) for j in range(7)},
+        "b": {f"b{i + 1}": float(b[i]) for i in range(18)},
+        "area": float(sec.area),
+        "perimeter": float(sec.perimeter),
+        "psi": np.asarray(sec.psi).tolist(),
+        "centroid": np.asarray(sec.centroid).tolist(),
+    }
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"{d.source}: enclosed area {out['area']:.6g} m^2, perimeter {out['perimeter']:.6g} m")
+    print("stiffness quantities a_ij (SI; indices 1..7 = " + ", ".join(STRAIN_NAMES) + ")")
+    for i in range(7):
+        print("  " + " ".join(f"{a[i, j]:12.5g}" for j in range(7)))
+    print("reduced mass terms b_i (SI)")
+    for i in range(0, 18, 6):
+        print("  " + "  ".join(f"b{k + 1}={b[k]:.6g}" for k in range(i, i + 6)))
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from .validation import all_rows
+
+    rows = all_rows()
+    bad = [r for r in rows if not r["ok"]]
+    if args.json:
+        print(json.dumps({"rows": rows, "failed": len(bad)}))
+    else:
+        print(f"{'table':<14} {'case':<46} {'quantity':<26} {'column':<18} {'ours':>14} {'published':>14} {'error %':>9} {'tol %':>7}  ")
+        for r in rows:
+            tol = "-" if r["tolerance"] is None else f"{100 * r['tolerance']:.4g}"
+            flag = "" if r["ok"] else "  FAIL"
+            print(
+                f"{r['table']:<14} {r['case']:<46} {r['quantity']:<26} {r['column']:<18} {r['ours']:14.6g} "
+                f"{r['published']:14.6g} {100 * r['error']:9.4f} {tol:>7}{flag}"
+            )
+        checked = [r for r in rows if r["tolerance"] is not None]
+        print(f"{len(checked) - len(bad)} of {len(checked)} checked values within tolerance ({len(rows) - len(checked)} reported only)")
+    return 1 if bad else 0
+
+
+_PLUGINS = ("jaxbeam.cli_timoshenko", "jaxbeam.cli_control", "optimize.cli")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="jaxbeam",
+        description="Differentiable thin-walled composite beam model (Librescu-Song theory): modes, section constants, validation.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("modes", help="natural frequencies and mode labels")
+    _add_design_args(p)
+    p.add_argument("--n-terms", type=int, default=10, help="Galerkin terms per field (default 10)")
+    p.add_argument("--model", default="shearable", choices=["shearable", "unshearable", "extension-twist", "full"])
+    p.add_argument("--count", type=int, default=8, help="how many of the lowest modes to list (default 8)")
+    p.set_defaults(func=_cmd_modes)
+
+    p = sub.add_parser("section", help="cross-section constants a_ij, b_i, area, perimeter")
+    _add_design_args(p)
+    p.set_defaults(func=_cmd_section)
+
+    p = sub.add_parser("validate", help="reproduce the published tables; non-zero exit if any value is out of tolerance")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_validate)
+
+    for name in _PLUGINS:
+        try:
+            mod = importlib.import_module(name)
+        except ImportError:
+            continue
+        mod.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "n_terms", 1) is not None and getattr(args, "n_terms", 1) < 1:
+        parser.exit(2, f"jaxbeam: error: --n-terms={args.n_terms} must be >= 1\n")
+    try:
+        return int(args.func(args) or 0)
+    except ValueError as err:
+        print(f"jaxbeam: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,184 @@
+"""DESIGN.toml: a beam design as a file, validated strictly (unknown or missing keys are errors).
+
+Format (all SI; angles in degrees)::
+
+    [materials.NAME]        # optional when a built-in material is used
+    E1 = 206.75e9           # Pa   (E2, E3 likewise)
+    G12 = 3.10e9            # Pa   (G13, G23 likewise)
+    nu12 = 0.25             # major Poisson ratios, eps_j = -nu_ij sigma_i / E_i (nu13, nu23 likewise)
+    rho = 1528.15           # kg/m^3
+
+    [section]
+    shape = "box"           # "box" | "diamond" | "polygon"
+    width = 0.0254          # m, mid-line (box, diamond)
+    depth = 0.00508         # m, mid-line (box, diamond)
+    # points = [[x, y], ...]  # m, mid-line, counter-clockwise (polygon)
+
+    [laminate]              # CUS: the same laminate on every wall, in each wall's (s, z, n) frame
+    material = "graphite-epoxy-table-3.1"   # a [materials.NAME] or a built-in name
+    angles_deg = [30, 30, 30, 30, 30, 30]    # from s toward z, inner (n = -h/2) to outer
+    ply_thickness = 0.000169333              # m, one value or one per ply
+
+    [beam]
+    length = 0.254          # m
+
+Optional ``[piezo]`` and ``[control]`` tables are handed to :mod:`jaxbeam.control_design` when it is
+installed (piezoelectric layers and feedback gains).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from .beam import Beam, box_beam, diamond_beam
+from .beam import beam as make_beam
+from .examples import BOX, DIAMOND, EXAMPLES, N_PLIES
+from .laminate import laminate
+from .materials import MATERIALS, Orthotropic, orthotropic
+
+_TOP = {"materials", "section", "laminate", "beam", "piezo", "control"}
+_MATERIAL_KEYS = ("E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho")
+_SECTION_KEYS = {"box": ("shape", "width", "depth"), "diamond": ("shape", "width", "depth"), "polygon": ("shape", "points")}
+_LAMINATE_KEYS = ("material", "angles_deg", "ply_thickness")
+_BEAM_KEYS = ("length",)
+
+
+@dataclasses.dataclass(frozen=True)
+class Design:
+    """A loaded design: the :class:`~jaxbeam.beam.Beam`, the materials it may name, the parsed TOML
+    (``raw``), and the parsed ``[piezo]``/``[control]`` tables (``None`` when absent)."""
+
+    beam: Beam
+    raw: dict[str, Any]
+    materials: dict[str, Orthotropic]
+    source: str
+    piezo: Any = None
+    control: Any = None
+
+
+def _check_keys(where: str, table: Any, required: tuple[str, ...], optional: tuple[str, ...] = ()) -> dict:
+    if not isinstance(table, dict):
+        raise ValueError(f"[{where}] must be a table, got {type(table).__name__}")
+    unknown = sorted(set(table) - set(required) - set(optional))
+    if unknown:
+        raise ValueError(f"unknown key(s) {unknown} in [{where}]; allowed: {sorted(set(required) | set(optional))}")
+    missing = [k for k in required if k not in table]
+    if missing:
+        raise ValueError(f"missing key(s) {missing} in [{where}]")
+    return table
+
+
+def _number(where: str, key: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"[{where}] {key} = {value!r} must be a number")
+    return float(value)
+
+
+def _numbers(where: str, key: str, value) -> list[float]:
+    if not isinstance(value, list) or not value:
+        raise ValueError(f"[{where}] {key} = {value!r} must be a non-empty list of numbers")
+    return [_number(where, key, v) for v in value]
+
+
+def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
+    """Validate a parsed DESIGN.toml dictionary and build the design."""
+    if not isinstance(data, dict):
+        raise ValueError("a design must be a TOML table")
+    unknown = sorted(set(data) - _TOP)
+    if unknown:
+        raise ValueError(f"unknown top-level key(s) {unknown} in {source}; allowed: {sorted(_TOP)}")
+    for k in ("section", "laminate", "beam"):
+        if k not in data:
+            raise ValueError(f"missing table [{k}] in {source}")
+
+    materials = dict(MATERIALS)
+    user_mats = data.get("materials", {})
+    if not isinstance(user_mats, dict):
+        raise ValueError("[materials] must hold tables [materials.NAME]")
+    for name, table in user_mats.items():
+        where = f"materials.{name}"
+        _check_keys(where, table, _MATERIAL_KEYS)
+        materials[name] = orthotropic(**{k: _number(where, k, table[k]) for k in _MATERIAL_KEYS})
+
+    sec = data["section"]
+    if not isinstance(sec, dict) or "shape" not in sec:
+        raise ValueError("missing key(s) ['shape'] in [section]")
+    shape = sec["shape"]
+    if shape not in _SECTION_KEYS:
+        raise ValueError(f"[section] shape = {shape!r} must be one of {sorted(_SECTION_KEYS)}")
+    _check_keys("section", sec, _SECTION_KEYS[shape])
+
+    lam_t = _check_keys("laminate", data["laminate"], _LAMINATE_KEYS)
+    mat_name = lam_t["material"]
+    if not isinstance(mat_name, str) or mat_name not in materials:
+        raise ValueError(
+            f"[laminate] material = {mat_name!r} is neither a [materials.NAME] table nor built in; "
+            f"known: {sorted(materials)}"
+        )
+    angles = _numbers("laminate", "angles_deg", lam_t["angles_deg"])
+    pt = lam_t["ply_thickness"]
+    thickness = _numbers("laminate", "ply_thickness", pt) if isinstance(pt, list) else _number("laminate", "ply_thickness", pt)
+    lam = laminate(angles, thickness, materials[mat_name])
+
+    beam_t = _check_keys("beam", data["beam"], _BEAM_KEYS)
+    length = _number("beam", "length", beam_t["length"])
+
+    if shape == "box":
+        b = box_beam(_number("section", "width", sec["width"]), _number("section", "depth", sec["depth"]), lam, length)
+    elif shape == "diamond":
+        b = diamond_beam(_number("section", "width", sec["width"]), _number("section", "depth", sec["depth"]), lam, length)
+    else:
+        pts = sec["points"]
+        if not isinstance(pts, list) or not all(isinstance(p, list) and len(p) == 2 for p in pts):
+            raise ValueError(f"[section] points = {pts!r} must be a list of [x, y] pairs")
+        b = make_beam([[_number("section", "points", v) for v in p] for p in pts], lam, length)
+
+    piezo = control = None
+    if "piezo" in data or "control" in data:
+        try:
+            from . import control_design
+        except ImportError as err:  # pragma: no cover - depends on installation
+            raise ValueError("[piezo]/[control] tables need jaxbeam.control_design, which is not available") from err
+        if "piezo" in data:
+            piezo = control_design.parse_piezo(data["piezo"], materials)
+        if "control" in data:
+            control = control_design.parse_control(data["control"])
+    return Design(beam=b, raw=data, materials=materials, source=source, piezo=piezo, control=control)
+
+
+def load_design(path: str | Path) -> Design:
+    """Read and validate a DESIGN.toml file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ValueError(f"cannot read design file {str(path)!r}: {err.strerror}") from err
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: invalid TOML: {err}") from err
+    return parse_design(data, source=str(path))
+
+
+def example_raw(name: str, ply_angle_deg: float) -> dict[str, Any]:
+    """The DESIGN.toml dictionary of a built-in example (see :mod:`jaxbeam.examples`)."""
+    if name not in EXAMPLES:
+        raise ValueError(f"unknown example {name!r}; choose one of {sorted(EXAMPLES)}")
+    geo, shape = (BOX, "box") if name == "box-beam" else (DIAMOND, "diamond")
+    return {
+        "section": {"shape": shape, "width": geo["width"], "depth": geo["depth"]},
+        "laminate": {
+            "material": "graphite-epoxy-table-3.1",
+            "angles_deg": [float(ply_angle_deg)] * N_PLIES,
+            "ply_thickness": geo["thickness"] / N_PLIES,
+        },
+        "beam": {"length": geo["length"]},
+    }
+
+
+def example_design(name: str, ply_angle_deg: float = 0.0) -> Design:
+    """A built-in example (``"box-beam"`` or ``"diamond-wing"``) as a :class:`Design`."""
+    return parse_design(example_raw(name, ply_angle_deg), source=f"example {name}")
