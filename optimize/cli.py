@@ -1,0 +1,176 @@
+"""Command-line front end of :mod:`optimize` (registered into ``jaxbeam``'s parser): ``optimize``,
+``sweep`` and ``sensitivity``. No numerics here: every number comes from the library."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+
+def _say(args, text):
+    if not getattr(args, "quiet", False):
+        print(text, flush=True)
+
+
+def default_problem_path() -> Path:
+    return Path(str(resources.files("optimize").joinpath("problems", "default.toml")))
+
+
+def run_optimize(args) -> int:
+    from .config import load_problem
+    from .drivers import minimize_optax, minimize_scipy
+    from .report import grid_objective, plot_convergence, plot_objective_map, write_report
+
+    path = Path(args.problem) if args.problem else default_problem_path()
+    cfg = load_problem(path)
+    prob, drv = cfg.problem, cfg.driver
+    out = Path(args.out)
+    _say(args, f"problem: {path if args.problem else 'built-in default (' + str(path.name) + ')'}")
+    _say(args, prob.describe())
+    _say(args, f"variables: {', '.join(f'{v.name} in [{v.lower:g}, {v.upper:g}] {v.unit}' for v in prob.space.variables)}")
+    kind, method = drv.method.split(":")
+    verbose = not args.quiet
+    if kind == "scipy":
+        res = minimize_scipy(prob, method, maxiter=drv.steps, verbose=verbose)
+        starts = None
+        if drv.n_starts > 1:
+            # multi-start for scipy: Latin-hypercube starts, best feasible result kept
+            starts = []
+            for k, x0 in enumerate(prob.space.latin_hypercube(drv.n_starts - 1, seed=drv.seed)):
+                r = minimize_scipy(prob, method, x0=x0, maxiter=drv.steps)
+                starts.append({"x": r.x.tolist(), "objective": r.objective, "success": r.success})
+                _say(args, f"  start {k + 2}/{drv.n_starts}: objective {r.objective:.6g} at {np.round(r.x, 5).tolist()}"
+                     + ("" if r.success else f" ({r.message})"))
+                if r.success and (not res.success or r.objective < res.objective):
+                    res = r
+            starts.insert(0, {"x": res.x.tolist(), "objective": res.objective, "success": res.success})
+            res.starts = starts
+    else:
+        res = minimize_optax(prob, method, n_starts=drv.n_starts, steps=drv.steps, learning_rate=drv.learning_rate,
+                             seed=drv.seed, verbose=verbose)
+    _say(args, res.summary())
+
+    grid = None
+    if cfg.grid_levels is not None and not args.no_grid:
+        _say(args, f"brute-force grid {'x'.join(map(str, cfg.grid_levels))} for the check and the objective map …")
+        pts, axes, vals, viol = grid_objective(prob, cfg.grid_levels, workers=args.workers, progress=verbose)
+        feasible = viol <= prob.constraint_tol
+        masked = np.where(feasible, vals, np.inf)
+        k = int(np.argmin(masked))
+        steps = np.array([(a[1] - a[0]) if len(a) > 1 else 0.0 for a in axes])
+        within = bool(np.all(np.abs(res.x - pts[k]) <= steps + 1e-12)) and res.objective <= masked[k] + 1e-12
+        summary = (
+            f"best of {pts.shape[0]} grid points: objective {masked[k]:.6g} at {np.round(pts[k], 6).tolist()}; "
+            f"gradient optimum {res.objective:.6g} at {np.round(res.x, 6).tolist()}: "
+            + ("within one grid step and at least as good" if within else "NOT within one grid step of the grid optimum")
+        )
+        _say(args, summary)
+        grid = {"levels": list(cfg.grid_levels), "best_x": pts[k].tolist(), "best_objective": float(masked[k]),
+                "grid_step": steps.tolist(), "agrees": within, "summary": summary}
+    out.mkdir(parents=True, exist_ok=True)
+    if not args.no_plots:
+        plot_convergence(out / "convergence.png", res, prob)
+        if grid is not None:
+            plot_objective_map(out / "objective_map.png", prob, axes, vals, viol, res, pts[k])
+        _damping_plots(out, cfg, res, args)
+    rep = write_report(out, prob, res, grid=grid, title="jaxbeam optimize")
+    _say(args, f"optimum: {json.dumps(rep['design'])}; objective {rep['objective']:.6g} ({rep['sense']}), "
+               f"initial {rep['initial_objective']:.6g}")
+    _say(args, f"wrote {out / 'report.json'}, {out / 'report.md'}" + ("" if args.no_plots else " and plots"))
+    return 0 if res.success else 1
+
+
+def _damping_plots(out: Path, cfg, res, args) -> None:
+    """Damping vs K_v at the optimum and the impulse response before/after (damping problems only)."""
+    model = cfg.model
+    if not model.piezo:
+        return
+    try:
+        from .plots import plot_damping_vs_kv, plot_impulse_before_after
+    except ImportError:
+        return
+    sp = cfg.problem.space
+    opt_values = {**dict(sp.fixed), **res.design}
+    init_values = {**dict(sp.fixed), **sp.as_dict(sp.initial)}
+    plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values)
+    plot_impulse_before_after(out / "impulse_response.png", model, init_values, opt_values)
+
+
+def run_sweep(args) -> int:
+    from .config import load_sweep
+    from .sweep import SweepSpec, evaluate, save_csv, save_npz
+
+    cfg = load_sweep(args.sweep)
+    workers = args.workers or cfg.workers
+    spec = SweepSpec(cfg.model.outputs, cfg.space.names, cfg.output_keys, cfg.space.fixed, chunk=cfg.chunk)
+    _say(args, f"sweep: {cfg.samples.shape[0]} designs over {', '.join(cfg.space.names)}; chunk {cfg.chunk}, {workers} worker(s)")
+    res = evaluate(spec, cfg.samples, workers=workers, progress=not args.quiet)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    save_csv(out / "sweep.csv", cfg.space.names, cfg.samples, res)
+    save_npz(out / "sweep.npz", cfg.space.names, cfg.samples, res)
+    if not args.no_plots and cfg.axes is not None and len(cfg.space.names) == 1:
+        from .plots import plot_sweep_1d
+
+        plot_sweep_1d(out / "sweep.png", cfg.space.variables[0], cfg.samples[:, 0], res)
+    _say(args, f"wrote {out / 'sweep.csv'} and {out / 'sweep.npz'}")
+    return 0
+
+
+def run_sensitivity(args) -> int:
+    from jaxbeam.cli import load_design_from_args
+
+    from .sensitivity import design_sensitivity
+
+    d = load_design_from_args(args)
+    tab = design_sensitivity(d, n_terms=args.n_terms, n_modes=args.modes)
+    if args.json:
+        print(json.dumps(tab.as_dict()))
+    else:
+        print(f"{d.source}: sensitivities of the {args.modes} lowest frequencies (rad/s), n_terms = {args.n_terms}")
+        print(tab.format())
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("optimize", help="the main job: tailor ply angle and gains (default: diamond wing, max damping)")
+    p.add_argument("problem", nargs="?", help="PROBLEM.toml (default: the built-in diamond-wing damping problem)")
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes for the brute-force grid (default 1)")
+    p.add_argument("--no-grid", action="store_true", help="skip the brute-force grid check and map")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=run_optimize)
+
+    p = sub.add_parser("sweep", help="batched design sweep (grid or Latin hypercube) to CSV/NPZ")
+    p.add_argument("sweep", help="SWEEP.toml")
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.add_argument("--workers", type=int, default=None, help="override [run] workers")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=run_sweep)
+
+    p = sub.add_parser("sensitivity", help="d ln(omega) / d ln(x) of the lowest frequencies w.r.t. every design variable")
+    p.add_argument("design", nargs="?", help="DESIGN.toml")
+    p.add_argument("--example", choices=["box-beam", "diamond-wing"])
+    p.add_argument("--ply-angle", type=float, default=None, metavar="DEG")
+    p.add_argument("--n-terms", type=int, default=10)
+    p.add_argument("--modes", type=int, default=4)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run_sensitivity)
+
+
+def main(argv=None) -> int:  # pragma: no cover - convenience
+    parser = argparse.ArgumentParser(prog="optimize")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,321 @@
+"""Optimisation drivers: scipy.optimize (L-BFGS-B, SLSQP, trust-constr) and optax (adam, lbfgs) with
+multi-start by vmap, all fed by JAX gradients, returning a typed :class:`OptimizeResult`.
+
+A :class:`Problem` = design space + model (values → outputs) + objective (minimised) + constraints
+(g ≤ 0). Drivers work in normalised coordinates t = (x − ℓ)/(h − ℓ) ∈ [0, 1] (scipy, bounds enforced)
+or in the unbounded u of :meth:`~optimize.space.DesignSpace.decode` (optax). Where a driver has no
+constraint handling (L-BFGS-B, optax), constraints enter as a quadratic penalty
+``penalty · Σ max(g, 0)²`` and the result reports the remaining violation; ``success`` is only claimed
+when the optimiser converged, every constraint holds to ``constraint_tol`` and, for placement problems
+(``target_tolerance`` set), every placement residual is within it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from collections.abc import Callable
+from functools import lru_cache
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .space import DesignSpace
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """A design problem (hashable: its compiled functions are cached per problem).
+
+    Attributes:
+        space: the design variables.
+        model: values (name → scalar) → outputs dict (e.g. ``WingModel(...).outputs``).
+        objective: ``objective(outputs, values)`` → scalar, minimised.
+        constraints: each ``c(outputs, values)`` → scalar g, feasible when g ≤ 0.
+        penalty: weight of the quadratic constraint penalty for drivers without constraints.
+        target_tolerance: for a placement objective with ``residuals``: success needs max |residual| ≤ it.
+        constraint_tol: feasibility tolerance on g.
+    """
+
+    space: DesignSpace
+    model: Callable
+    objective: Callable
+    constraints: tuple = ()
+    penalty: float = 1e3
+    target_tolerance: float | None = None
+    constraint_tol: float = 1e-6
+
+    def describe(self) -> str:
+        lines = [self.objective.describe() if hasattr(self.objective, "describe") else repr(self.objective)]
+        lines += ["subject to " + (c.describe() if hasattr(c, "describe") else repr(c)) for c in self.constraints]
+        return "\n".join(lines)
+
+
+@dataclasses.dataclass
+class OptimizeResult:
+    """Outcome of a driver.
+
+    Attributes:
+        design: variable name → optimum value (SI / degrees).
+        x: optimum design vector; objective: its objective; initial_objective: at the start design.
+        success, message: whether the driver converged to a feasible design, and why or why not.
+        iterations, evaluations: driver iterations; objective+gradient evaluations.
+        history: objective per iteration (best start for multi-start).
+        constraint_violation: max(g, 0) over constraints at the optimum.
+        residuals: placement residuals at the optimum (placement problems).
+        starts: for multi-start drivers, (x, objective) of every start's end point.
+        outputs: model outputs at the optimum (numpy).
+        driver: which driver/method ran; wall_time_s: seconds.
+    """
+
+    design: dict
+    x: np.ndarray
+    objective: float
+    initial_objective: float
+    success: bool
+    message: str
+    iterations: int
+    evaluations: int
+    history: list
+    constraint_violation: float = 0.0
+    residuals: list | None = None
+    starts: list | None = None
+    outputs: dict | None = None
+    driver: str = ""
+    wall_time_s: float = 0.0
+
+    def summary(self) -> str:
+        d = ", ".join(f"{k} = {v:.6g}" for k, v in self.design.items())
+        return (
+            f"{self.driver}: {'success' if self.success else 'FAILED'} — {self.message}\n"
+            f"  design: {d}\n  objective {self.objective:.8g} (initial {self.initial_objective:.8g}), "
+            f"{self.iterations} iterations, {self.evaluations} evaluations, {self.wall_time_s:.1f} s"
+        )
+
+
+# --- compiled functions (cached per problem) ---------------------------------------------------------
+
+
+@lru_cache(maxsize=64)
+def compiled(problem: Problem):
+    """jit-compiled functions of the design vector x: objective, constraints, penalised objective, their
+    gradients, and the outputs."""
+    sp = problem.space
+
+    def outputs(x):
+        return problem.model(sp.values(x))
+
+    def objective(x):
+        return problem.objective(outputs(x), sp.values(x))
+
+    def constraints(x):
+        if not problem.constraints:
+            return jnp.zeros((0,))
+        out, vals = outputs(x), sp.values(x)
+        return jnp.stack([jnp.asarray(c(out, vals)) for c in problem.constraints])
+
+    penalised = penalised_objective(problem)
+    return dict(
+        outputs=jax.jit(outputs),
+        objective=jax.jit(objective),
+        objective_and_grad=jax.jit(jax.value_and_grad(objective)),
+        constraints=jax.jit(constraints),
+        constraints_jac=jax.jit(jax.jacfwd(constraints)),
+        penalised_and_grad=jax.jit(jax.value_and_grad(penalised)),
+        penalised=jax.jit(penalised),
+    )
+
+
+def _finish(problem, x, f0, converged, message, iterations, evaluations, history, driver, t0, starts=None):
+    fn = compiled(problem)
+    x = np.asarray(x, np.float64)
+    g = np.asarray(fn["constraints"](x))
+    violation = float(np.max(np.maximum(g, 0.0))) if g.size else 0.0
+    outputs = jax.tree.map(np.asarray, fn["outputs"](x))
+    residuals = None
+    ok = bool(converged)
+    msgs = [message]
+    if violation > problem.constraint_tol:
+        ok = False
+        names = [c.describe() for c, gi in zip(problem.constraints, g) if gi > problem.constraint_tol]
+        msgs.append(f"infeasible: constraint(s) violated by up to {violation:.3g} ({'; '.join(names)})")
+    if problem.target_tolerance is not None and hasattr(problem.objective, "residuals"):
+        r = np.asarray(problem.objective.residuals(outputs))
+        residuals = r.tolist()
+        worst = float(np.max(np.abs(r)))
+        if worst > problem.target_tolerance:
+            ok = False
+            msgs.append(
+                f"infeasible target: placement residual {worst:.3g} exceeds tolerance {problem.target_tolerance:.3g} "
+                "(the best achievable design within the bounds is returned)"
+            )
+        else:
+            msgs.append(f"targets met to {worst:.2g} relative")
+    return OptimizeResult(
+        design=problem.space.as_dict(x), x=x, objective=float(fn["objective"](x)), initial_objective=float(f0),
+        success=ok, message="; ".join(msgs), iterations=int(iterations), evaluations=int(evaluations),
+        history=[float(h) for h in history], constraint_violation=violation, residuals=residuals,
+        starts=starts, outputs=outputs, driver=driver, wall_time_s=time.perf_counter() - t0,
+    )
+
+
+def _progress(verbose, text):
+    if verbose:
+        print(text, file=sys.stderr, flush=True)
+
+
+# --- scipy ---------------------------------------------------------------------------------------------
+
+
+def minimize_scipy(
+    problem: Problem,
+    method: str = "SLSQP",
+    x0=None,
+    *,
+    maxiter: int = 200,
+    tol: float = 1e-10,
+    verbose: bool = False,
+) -> OptimizeResult:
+    """scipy.optimize.minimize in normalised coordinates with exact JAX gradients.
+
+    ``method``: ``"L-BFGS-B"`` (bounds; constraints as penalty), ``"SLSQP"`` or ``"trust-constr"``
+    (bounds and inequality constraints handled by scipy).
+    """
+    from scipy.optimize import Bounds, NonlinearConstraint, minimize
+
+    if method not in ("L-BFGS-B", "SLSQP", "trust-constr"):
+        raise ValueError(f"method={method!r}: choose 'L-BFGS-B', 'SLSQP' or 'trust-constr'")
+    t_start = time.perf_counter()
+    sp = problem.space
+    fn = compiled(problem)
+    lo, span = sp.lower, sp.upper - sp.lower
+    x0 = sp.initial if x0 is None else sp.check(np.asarray(x0, np.float64))
+    t0 = (x0 - lo) / span
+    f0 = float(fn["objective"](x0))
+    key = "penalised_and_grad" if method == "L-BFGS-B" else "objective_and_grad"
+    history: list[float] = []
+    nfev = [0]
+
+    def fun(t):
+        nfev[0] += 1
+        v, g = fn[key](lo + span * t)
+        return float(v), np.asarray(g) * span
+
+    def callback(*args):
+        t = args[0] if not hasattr(args[0], "x") else args[0].x
+        history.append(float(fn["objective"](lo + span * np.asarray(t))))
+        if verbose and len(history) % 10 == 0:
+            _progress(verbose, f"  {method} iteration {len(history)}: objective {history[-1]:.8g}")
+
+    constraints = ()
+    if problem.constraints and method != "L-BFGS-B":
+        constraints = NonlinearConstraint(
+            lambda t: np.asarray(fn["constraints"](lo + span * t)),
+            -np.inf,
+            0.0,
+            jac=lambda t: np.asarray(fn["constraints_jac"](lo + span * t)) * span[None, :],
+        )
+    opts = {"maxiter": maxiter}
+    res = minimize(
+        fun, t0, jac=True, method=method, bounds=Bounds(np.zeros(sp.size), np.ones(sp.size)),
+        constraints=constraints, tol=tol, options=opts, callback=callback,
+    )
+    x = lo + span * np.clip(res.x, 0.0, 1.0)
+    return _finish(
+        problem, x, f0, res.success, f"scipy {method}: {res.message}", res.get("nit", len(history)),
+        nfev[0], history, f"scipy.{method}", t_start,
+    )
+
+
+# --- optax with multi-start ----------------------------------------------------------------------------
+
+
+def minimize_optax(
+    problem: Problem,
+    optimizer: str = "lbfgs",
+    *,
+    n_starts: int = 8,
+    steps: int = 200,
+    learning_rate: float = 0.05,
+    seed: int = 0,
+    include_initial: bool = True,
+    ftol: float = 1e-12,
+    verbose: bool = False,
+    print_every: int = 25,
+) -> OptimizeResult:
+    """optax ``adam`` or ``lbfgs`` on the unbounded transform, ``n_starts`` Latin-hypercube starts run
+    together under ``vmap`` (one compiled step for all starts and steps). Constraints as penalty."""
+    import optax
+
+    if optimizer not in ("adam", "lbfgs"):
+        raise ValueError(f"optimizer={optimizer!r}: choose 'adam' or 'lbfgs'")
+    if n_starts < 1 or steps < 1:
+        raise ValueError(f"n_starts={n_starts!r} and steps={steps!r} must be >= 1")
+    t_start = time.perf_counter()
+    sp = problem.space
+    fn = compiled(problem)
+    x_starts = sp.latin_hypercube(n_starts, seed=seed)
+    if include_initial:
+        x_starts[0] = sp.initial
+    f0 = float(fn["objective"](sp.initial))
+    step, opt = _optax_step(problem, optimizer, learning_rate)
+    u = jnp.asarray(np.stack([np.asarray(sp.encode(x)) for x in x_starts]))
+    state = jax.vmap(opt.init)(u)
+    history, prev, it = [], None, 0
+    converged = False
+    for it in range(1, steps + 1):
+        u, state, value = step(u, state)
+        v = np.asarray(value)
+        history.append(float(v.min()))
+        if verbose and (it % print_every == 0 or it == 1):
+            _progress(verbose, f"  optax {optimizer} step {it}/{steps}: best penalised objective {v.min():.8g}")
+        if prev is not None and np.all(np.abs(v - prev) <= ftol * (1 + np.abs(v))):
+            converged = True
+            break
+        prev = v
+    xs = np.asarray(jax.vmap(sp.decode)(u))
+    objs = np.array([float(fn["penalised"](x)) for x in xs])
+    best = int(np.argmin(objs))
+    starts = [{"x": xs[k].tolist(), "objective": float(fn["objective"](xs[k])), "penalised": float(objs[k])} for k in range(n_starts)]
+    msg = f"optax {optimizer}: {'converged' if converged else 'reached the step limit'} after {it} steps, best of {n_starts} starts"
+    return _finish(problem, xs[best], f0, converged, msg, it, it * n_starts, history, f"optax.{optimizer}", t_start, starts)
+
+
+@lru_cache(maxsize=64)
+def _optax_step(problem: Problem, optimizer: str, learning_rate: float):
+    import optax
+
+    sp = problem.space
+    penalised = penalised_objective(problem)
+
+    def f_u(u):
+        return penalised(sp.decode(u))
+
+    opt = optax.adam(learning_rate) if optimizer == "adam" else optax.lbfgs()
+
+    def one(u, state):
+        value, grad = jax.value_and_grad(f_u)(u)
+        if optimizer == "adam":
+            updates, state = opt.update(grad, state, u)
+        else:
+            updates, state = opt.update(grad, state, u, value=value, grad=grad, value_fn=f_u)
+        return optax.apply_updates(u, updates), state, value
+
+    return jax.jit(jax.vmap(one)), opt
+
+
+def penalised_objective(problem: Problem):
+    """The penalised objective as a traceable function of x (not jitted; used inside other transforms)."""
+    sp = problem.space
+
+    def penalised(x):
+        vals = sp.values(x)
+        out = problem.model(vals)
+        f = problem.objective(out, vals)
+        for c in problem.constraints:
+            f = f + problem.penalty * jax.nn.relu(c(out, vals)) ** 2
+        return f
+
+    return penalised

@@ -1,0 +1,81 @@
+"""Figures for optimisation runs and sweeps (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n: int = 60):
+    """First damping factors against K_v (both channels) at the given design."""
+    import jax
+    import jax.numpy as jnp
+
+    plt = _plt()
+    kv_max = kv_max or max(3.0 * float(values.get("kv", 0.1)), 0.2)
+    kvs = np.linspace(0.0, kv_max, n)
+    base = {k: v for k, v in values.items() if not k.startswith("kv")}
+    f = jax.jit(jax.vmap(lambda kv: model.outputs({**base, "kv": kv})["damping"]))
+    xi = np.asarray(f(jnp.asarray(kvs)))
+    plt_ = plt
+    fig, ax = plt_.subplots(figsize=(5.5, 3.6))
+    for j in range(min(xi.shape[1], 4)):
+        ax.plot(kvs, xi[:, j], label=f"mode {j + 1}")
+    if "kv" in values:
+        ax.axvline(float(values["kv"]), color="k", ls="--", lw=1, label="optimum K_v")
+    ax.set_xlabel("K_v [s]")
+    ax.set_ylabel("damping factor ξ")
+    ax.set_title(f"damping vs velocity gain at ply angle {float(values.get('ply_angle', 0.0)):.2f}°")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt_.close(fig)
+
+
+def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: float = 0.5, n: int = 1500):
+    """Tip flapwise deflection after a unit tip impulse, initial vs optimised design."""
+    from jaxbeam.response import impulse_response
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    t = np.linspace(0.0, t_end, n)
+    for label, vals in (("initial", before), ("optimised", after)):
+        beam, layout, g = model.beam(vals), model.layout(vals), model.gains(vals)
+        r = impulse_response(beam, layout, g, t, n_terms=model.n_terms)
+        ax.plot(t, np.asarray(r.tip_deflection_flap), label=label)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("tip flapwise deflection [m]")
+    ax.set_title("unit tip impulse response")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_sweep_1d(path, variable, x, results: dict):
+    plt = _plt()
+    keys = [k for k in results if np.asarray(results[k]).ndim in (1, 2)]
+    fig, axes = plt.subplots(len(keys), 1, figsize=(6, 2.6 * len(keys)), sharex=True, squeeze=False)
+    for ax, k in zip(axes[:, 0], keys):
+        v = np.asarray(results[k])
+        v = v[:, None] if v.ndim == 1 else v
+        for j in range(v.shape[1]):
+            ax.plot(x, v[:, j], label=f"{k}[{j + 1}]")
+        ax.set_ylabel(k)
+        ax.grid(alpha=0.3)
+        if v.shape[1] > 1:
+            ax.legend(fontsize=7, ncol=2)
+    axes[-1, 0].set_xlabel(f"{variable.name} [{variable.unit}]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,166 @@
+"""Reports of an optimisation run: report.json, report.md and plots (matplotlib, Agg backend).
+
+Plots: convergence history; the objective over the first two design variables (a brute-force grid
+evaluated with :func:`optimize.sweep.evaluate`) with the optimum marked; for damping problems the
+damping factor against K_v at the optimum and the tip impulse response before and after (when
+:mod:`jaxbeam.response` is available).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .drivers import OptimizeResult, Problem
+
+
+def physical_objective(problem: Problem, value: float) -> tuple[float, str, str]:
+    """(value, sense, description) of the objective as a user reads it (a maximised damping factor is
+    reported positive)."""
+    from .objectives import MaximizeMinDamping, MaximizeSeparation
+
+    o = problem.objective
+    if isinstance(o, (MaximizeMinDamping, MaximizeSeparation)):
+        return -float(value), "maximize", o.describe()
+    return float(value), "minimize", o.describe() if hasattr(o, "describe") else repr(o)
+
+
+def grid_objective(problem: Problem, levels, workers: int = 1, progress: bool = False):
+    """Brute-force map: the objective (and feasibility) on a full-factorial grid of the design space."""
+    from .sweep import SweepSpec, evaluate
+
+    sp = problem.space
+    pts, axes = sp.grid(levels)
+    spec = SweepSpec(_GridObjective(problem), sp.names, ("objective", "violation"), tuple(sp.fixed), chunk=256)
+    out = evaluate(spec, pts, workers=workers, progress=progress)
+    return pts, axes, out["objective"], out["violation"]
+
+
+class _GridObjective:
+    """Picklable callable: values → {objective, violation} for a problem (used by grid sweeps)."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+
+    def __hash__(self):
+        return hash(self.problem)
+
+    def __eq__(self, other):
+        return isinstance(other, _GridObjective) and other.problem == self.problem
+
+    def __call__(self, values):
+        import jax
+        import jax.numpy as jnp
+
+        p = self.problem
+        out = p.model(values)
+        f = p.objective(out, values)
+        g = jnp.stack([jnp.asarray(c(out, values)) for c in p.constraints]) if p.constraints else jnp.zeros((1,))
+        return {"objective": f, "violation": jnp.max(jax.nn.relu(g))}
+
+
+def write_report(
+    out_dir, problem: Problem, result: OptimizeResult, *, grid=None, extra: dict | None = None, title: str = ""
+) -> dict:
+    """Write report.json and report.md to ``out_dir``; returns the JSON object."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    obj, sense, desc = physical_objective(problem, result.objective)
+    obj0, _, _ = physical_objective(problem, result.initial_objective)
+    rep = {
+        "design": result.design,
+        "objective": obj,
+        "initial_objective": obj0,
+        "sense": sense,
+        "objective_description": desc,
+        "success": bool(result.success),
+        "message": result.message,
+        "iterations": int(result.iterations),
+        "evaluations": int(result.evaluations),
+        "driver": result.driver,
+        "constraint_violation": result.constraint_violation,
+        "initial_design": problem.space.as_dict(problem.space.initial),
+        "outputs": {k: np.asarray(v).tolist() for k, v in (result.outputs or {}).items()},
+        "wall_time_s": result.wall_time_s,
+    }
+    if result.starts is not None:
+        rep["starts"] = result.starts
+    if grid is not None:
+        rep["grid_check"] = grid
+    if extra:
+        rep.update(extra)
+    (out / "report.json").write_text(json.dumps(rep, indent=2))
+    lines = [f"# {title or 'jaxbeam optimisation report'}", "", f"**Problem.** {problem.describe()}", ""]
+    lines += [f"**Result.** {'success' if result.success else 'NOT successful'}: {result.message}", ""]
+    lines += ["| variable | initial | optimum | unit |", "|---|---|---|---|"]
+    for v in problem.space.variables:
+        lines.append(f"| {v.name} | {rep['initial_design'][v.name]:.6g} | {result.design[v.name]:.6g} | {v.unit} |")
+    gain = obj - obj0
+    lines += ["", f"Objective ({sense}): {desc}", "",
+              f"- initial: {obj0:.6g}", f"- optimum: {obj:.6g} (change {gain:+.6g}"
+              + (f", {100 * gain / abs(obj0):+.1f} %" if obj0 else "") + ")",
+              f"- {result.iterations} iterations, {result.evaluations} evaluations, driver {result.driver}, "
+              f"{result.wall_time_s:.1f} s"]
+    if grid is not None:
+        lines += ["", "**Brute-force check.** " + grid["summary"]]
+    if result.outputs:
+        lines += ["", "Outputs at the optimum:", ""]
+        for k, v in result.outputs.items():
+            lines.append(f"- {k}: {np.array2string(np.asarray(v), precision=6)}")
+    for name in ("convergence.png", "objective_map.png", "damping_vs_kv.png", "impulse_response.png"):
+        if (out / name).exists():
+            lines += ["", f"![{name}]({name})"]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    return rep
+
+
+def plot_convergence(path, result: OptimizeResult, problem: Problem):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    h = np.array([physical_objective(problem, v)[0] for v in result.history]) if result.history else np.array([])
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    ax.plot(np.arange(1, h.size + 1), h, "o-", ms=3)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel(physical_objective(problem, 0.0)[2][:60])
+    ax.set_title(f"convergence ({result.driver})")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_objective_map(path, problem: Problem, axes, values, violation, result: OptimizeResult, grid_best):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sp = problem.space
+    fig, ax = plt.subplots(figsize=(6, 4.4))
+    if sp.size == 1:
+        ax.plot(axes[0], [physical_objective(problem, v)[0] for v in values])
+        ax.axvline(result.x[0], color="r", ls="--", label="optimum")
+        ax.set_xlabel(f"{sp.names[0]} [{sp.variables[0].unit}]")
+    else:
+        Z = np.array([physical_objective(problem, v)[0] for v in values]).reshape(len(axes[0]), len(axes[1]), -1)[..., 0]
+        V = np.asarray(violation).reshape(Z.shape)
+        cs = ax.contourf(axes[1], axes[0], Z, levels=30, cmap="viridis")
+        fig.colorbar(cs, ax=ax, label=physical_objective(problem, 0.0)[2][:50])
+        if np.any(V > problem.constraint_tol):
+            ax.contourf(axes[1], axes[0], (V > problem.constraint_tol).astype(float), levels=[0.5, 1.5],
+                        colors="white", alpha=0.55)
+            ax.contour(axes[1], axes[0], V, levels=[problem.constraint_tol], colors="w", linewidths=1)
+        ax.plot(result.x[1], result.x[0], "r*", ms=14, label="optimum (gradient)")
+        ax.plot(grid_best[1], grid_best[0], "wx", ms=9, mew=2, label="best grid point")
+        ax.set_xlabel(f"{sp.names[1]} [{sp.variables[1].unit}]")
+        ax.set_ylabel(f"{sp.names[0]} [{sp.variables[0].unit}]")
+        ax.set_title("objective map (shaded: infeasible)")
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
