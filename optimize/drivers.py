@@ -256,13 +256,17 @@ def minimize_optax(
     t_start = time.perf_counter()
     sp = problem.space
     fn = compiled(problem)
-    x_starts = sp.latin_hypercube(n_starts, seed=seed)
+    # starts in the central 90 % of every range: near a bound the sigmoid saturates, gradients in u vanish
+    # and L-BFGS's first (normalised) step can land where its first curvature pair is negative
+    x_starts = sp.lower + (sp.upper - sp.lower) * (0.05 + 0.9 * (sp.latin_hypercube(n_starts, seed=seed) - sp.lower) / (sp.upper - sp.lower))
     if include_initial:
         x_starts[0] = sp.initial
     f0 = float(fn["objective"](sp.initial))
     step, opt = _optax_step(problem, optimizer, learning_rate)
     u = jnp.asarray(np.stack([np.asarray(sp.encode(x)) for x in x_starts]))
-    state = jax.vmap(opt.init)(u)
+    # strip weak types from the initial state so the first step's output state has the same avals
+    # (otherwise the second step recompiles)
+    state = jax.tree.map(lambda a: jnp.asarray(a, dtype=a.dtype), jax.vmap(opt.init)(u))
     history, prev, it = [], None, 0
     converged = False
     for it in range(1, steps + 1):
