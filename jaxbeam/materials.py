@@ -165,7 +165,8 @@ def check_admissible(mat: Orthotropic) -> None:
                 f"inadmissible Poisson ratio {nu}={show(vals[nu])}: the compliance is positive definite only if "
                 f"|{nu}| < sqrt({Ei}/{Ej}) = {show(limit)}"
             )
-    S = np.asarray(compliance(Orthotropic(**{k: jnp.asarray(v) for k, v in vals.items()})))
+    with jax.ensure_compile_time_eval():  # concrete values may be checked while a caller traces
+        S = np.asarray(compliance(Orthotropic(**{k: jnp.asarray(v) for k, v in vals.items()})))
     eig = np.linalg.eigvalsh(S[..., :3, :3])
     if np.any(eig <= 0):
         raise ValueError(
