@@ -1,0 +1,62 @@
+"""Figures of the control chapter (matplotlib, Agg backend): gain sweeps (Figs 4.6–4.11 kind) and impulse
+responses (Figs 4.12–4.15 kind). Pure presentation: every number comes from the caller."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def gain_sweep_figure(sweeps: Mapping[float, object], path, *, title: str = "", n_modes: int = 1):
+    """Damped frequencies (rad/s) and damping factors of the first tracked modes against the gain, one
+    curve per ply angle. ``sweeps`` maps ply angle (deg) → :class:`~jaxbeam.closed_loop.SweepResult`."""
+    fig, (ax_w, ax_x) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for angle, s in sweeps.items():
+        for r in range(min(n_modes, s.eigenvalues.shape[1])):
+            ls = "-" if r == 0 else "--"
+            lab = f"θ = {angle:g}°" + ("" if n_modes == 1 else f", mode {r + 1}")
+            ax_w.plot(s.gains, s.damped_frequencies[:, r], ls, label=lab)
+            ax_x.plot(s.gains, s.damping[:, r], ls, label=lab)
+    name = {"kp": "proportional gain $K_p$ (–)", "kv": "velocity gain $K_v$ (s)"}
+    first = next(iter(sweeps.values()))
+    for ax in (ax_w, ax_x):
+        ax.set_xlabel(name.get(first.gain_name, first.gain_name))
+        if first.gain_name == "kv" and np.all(first.gains > 0):
+            ax.set_xscale("log")
+        ax.grid(True, alpha=0.3)
+    ax_w.set_ylabel("damped frequency ω_d (rad/s)")
+    ax_x.set_ylabel("damping factor ξ (–)")
+    ax_x.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def response_figure(t, histories: Mapping[str, tuple[Sequence[float], Sequence[float]]], path, *, title=""):
+    """Tip deflection (m) and tip rotation (rad) against time (s) for each control law.
+    ``histories`` maps a label → (deflection, rotation)."""
+    fig, (ax_d, ax_r) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for lab, (d, r) in histories.items():
+        ax_d.plot(t, d, label=lab, lw=1.0)
+        ax_r.plot(t, r, label=lab, lw=1.0)
+    ax_d.set_ylabel("tip deflection (m)")
+    ax_r.set_ylabel("tip rotation (rad)")
+    ax_r.set_xlabel("time (s)")
+    for ax in (ax_d, ax_r):
+        ax.grid(True, alpha=0.3)
+    ax_d.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+__all__ = ["gain_sweep_figure", "response_figure"]
