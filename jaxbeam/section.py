@@ -175,7 +175,7 @@ def check_polygon(points) -> None:
         if not ell > 1e-9 * scale:
             raise ValueError(
                 f"zero-length wall {i} from vertex {i} {P[i].tolist()} to vertex {(i + 1) % V} "
-                f"{P[(i + 1) % V].tolist()} (length {ell!r} m)"
+                f"{P[(i + 1) % V].tolist()} (length {float(ell)!r} m)"
             )
     area = 0.5 * np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1])
     for i in range(V):
@@ -196,7 +196,7 @@ def check_polygon(points) -> None:
                 )
     if not area > 0:
         raise ValueError(
-            f"polygon points must run counter-clockwise (signed area {area!r} m^2 <= 0); reverse their order"
+            f"polygon points must run counter-clockwise (signed area {float(area)!r} m^2 <= 0); reverse their order"
         )
 
 

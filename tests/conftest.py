@@ -1,0 +1,15 @@
+"""Shared test set-up.
+
+``jaxbeam`` is imported first, before anything else touches JAX: the import enables float64 and sets
+``PJRT_NPROC=1`` before JAX creates its CPU client (SPEC.md §8). Every test module relies on it.
+"""
+
+import jaxbeam  # noqa: I001  (must come first: x64 and the PJRT_NPROC guard)
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def aluminium():
+    """An isotropic material (SI): E = 70 GPa, ν = 0.3, ρ = 2700 kg/m³."""
+    return jaxbeam.isotropic(E=70e9, nu=0.3, rho=2700.0)
