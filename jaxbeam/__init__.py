@@ -25,6 +25,10 @@ from .materials import (
 from .modes import Modes, frequencies, matrices, modes
 from .section import SectionProperties, box_points, diamond_points, section_properties
 
+# Every module is imported here, outside any trace: a module first imported inside a jit trace would build
+# its module-level constants (materials, piezo constants) as tracers of that trace.
+from . import closed_loop, control_design, lqr, piezo, response, timoshenko  # noqa: E402,F401
+
 __version__ = "0.1.0"
 
 __all__ = [

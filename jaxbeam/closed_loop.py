@@ -44,7 +44,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._jit import entry_jit
 from ._validation import require_finite, require_int_at_least, require_nonnegative
 from .beam import Beam, check_beam
 from .eigen import generalized_eigh
@@ -257,7 +256,7 @@ def closed_loop_of_system(sys: AdaptiveSystem, g: Gains, n_modes: int = 6) -> Cl
     )
 
 
-@entry_jit(static_argnames=("n_terms", "model", "n_modes", "n_gauss"))
+@partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_gauss"))
 def _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss):
     sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
     return closed_loop_of_system(sys, g, n_modes)
@@ -406,7 +405,7 @@ class SweepResult:
     sorted_frequencies: np.ndarray
 
 
-@entry_jit(static_argnames=("which",))
+@partial(jax.jit, static_argnames=("which",))
 def _sweep_matrices(sys: AdaptiveSystem, base: Gains, values: jax.Array, which: str):
     def one(v):
         g = base.replace(**{which: jnp.where(sys.coefficients.present > 0, v, 0.0)})

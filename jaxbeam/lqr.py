@@ -44,7 +44,6 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.linalg as sl
 
-from ._jit import entry_jit
 from ._validation import concrete, require_nonnegative, require_positive
 from .closed_loop import AdaptiveSystem, adaptive_system, check_design, damping_factor, select_modes
 from .eigen import cluster_ids, generalized_eigh
@@ -306,7 +305,7 @@ def physical_lqr_matrices(sys: AdaptiveSystem, weights: LQRWeights, channels=Non
     return A, W, Z, 0.5 * (R + R.T)
 
 
-@entry_jit(static_argnames=("structure", "n_modes"))
+@partial(jax.jit, static_argnames=("structure", "n_modes"))
 def _lqr_jit(sys, weights, structure, n_modes):
     return _lqr_core(sys, weights, structure, n_modes)
 

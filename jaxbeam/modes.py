@@ -18,7 +18,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._jit import entry_jit
 from ._validation import require_int_at_least
 from .beam import Beam, check_beam
 from .eigen import cluster_ids, generalized_eigh
@@ -117,7 +116,7 @@ def _field_group_masks(model: str, n_terms: int) -> np.ndarray:
     return masks
 
 
-@entry_jit(static_argnames=("n_terms", "model", "n_gauss"))
+@partial(jax.jit, static_argnames=("n_terms", "model", "n_gauss"))
 def _modes(beam: Beam, n_terms: int, model: str, n_gauss: int) -> Modes:
     M, K = matrices(beam, n_terms=n_terms, model=model, n_gauss=n_gauss)
     lam, X = generalized_eigh(K, M)

@@ -30,7 +30,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._jit import entry_jit
 from ._validation import require_finite
 from .closed_loop import AdaptiveSystem, Gains, adaptive_system, check_design, check_gains, gains
 from .eigen import generalized_eigh
@@ -95,7 +94,7 @@ def _closed_loop_balanced(sys: AdaptiveSystem, law: str, g: Gains, lqr_gain):
     return Om, Phi, A, Khat
 
 
-@entry_jit(static_argnames=("law", "direction", "model", "n_terms"))
+@partial(jax.jit, static_argnames=("law", "direction", "model", "n_terms"))
 def _response(sys, g, lqr_gain, t, law, direction, model, n_terms):
     Om, Phi, A, Khat = _closed_loop_balanced(sys, law, g, lqr_gain)
     N = Om.shape[0]

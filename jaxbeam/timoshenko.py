@@ -78,7 +78,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._jit import entry_jit
 from ._validation import concrete, require_finite, require_int_at_least, require_positive
 from .galerkin import basis_values
 from .laminate import Laminate, check_laminate, laminate, laminate_stiffness, ply_interfaces
@@ -598,7 +597,7 @@ def _galerkin_frequencies(sec, gain, length, n_modes, sign, shear, n_terms):
 # --- public entry points --------------------------------------------------------------------------------
 
 
-@entry_jit(static_argnames=("n_modes", "method", "sign", "n_terms", "shear_deformation"))
+@partial(jax.jit, static_argnames=("n_modes", "method", "sign", "n_terms", "shear_deformation"))
 def _solve(sec, gain, length, n_modes, method, sign, n_terms, shear_deformation):
     if method == "exact":
         return _exact_frequencies(sec, gain, length, n_modes, float(sign), shear_deformation)

@@ -24,7 +24,7 @@ def default_problem_path() -> Path:
 def run_optimize(args) -> int:
     from .config import load_problem
     from .drivers import minimize_optax, minimize_scipy
-    from .report import grid_objective, plot_convergence, plot_objective_map, write_report
+    from .report import grid_objective, physical_objective, plot_convergence, plot_objective_map, write_report
 
     path = Path(args.problem) if args.problem else default_problem_path()
     cfg = load_problem(path)
@@ -64,9 +64,10 @@ def run_optimize(args) -> int:
         k = int(np.argmin(masked))
         steps = np.array([(a[1] - a[0]) if len(a) > 1 else 0.0 for a in axes])
         within = bool(np.all(np.abs(res.x - pts[k]) <= steps + 1e-12)) and res.objective <= masked[k] + 1e-12
+        phys = lambda v: physical_objective(prob, v)[0]  # noqa: E731
         summary = (
-            f"best of {pts.shape[0]} grid points: objective {masked[k]:.6g} at {np.round(pts[k], 6).tolist()}; "
-            f"gradient optimum {res.objective:.6g} at {np.round(res.x, 6).tolist()}: "
+            f"best feasible of {pts.shape[0]} grid points: objective {phys(masked[k]):.6g} at "
+            f"{np.round(pts[k], 6).tolist()}; gradient optimum {phys(res.objective):.6g} at {np.round(res.x, 6).tolist()}: "
             + ("within one grid step and at least as good" if within else "NOT within one grid step of the grid optimum")
         )
         _say(args, summary)

@@ -30,9 +30,11 @@ import jax.numpy as jnp
 
 import jaxbeam
 from jaxbeam.beam import Beam, box_beam, diamond_beam
+from jaxbeam.closed_loop import Gains, closed_loop
 from jaxbeam.examples import BOX, DIAMOND, N_PLIES
 from jaxbeam.laminate import Laminate
 from jaxbeam.materials import get_material
+from jaxbeam.piezo import adaptive_beam, default_layout
 
 GEOMETRY = {"box-beam": BOX, "diamond-wing": DIAMOND}
 GEOMETRY_VARIABLES = ("ply_angle", "wall_thickness", "width", "depth", "length")
@@ -101,15 +103,11 @@ class WingModel:
 
     def layout(self, values: dict):
         """The piezo layout (traceable thickness)."""
-        from jaxbeam.piezo import default_layout
-
         lay = default_layout(self.base)
         t = values.get("piezo_thickness", self.piezo_thickness)
         return lay if t is None else lay.with_thickness(jnp.asarray(t, jnp.float64))
 
     def gains(self, values: dict):
-        from jaxbeam.closed_loop import Gains
-
         def channel(kind):
             both = jnp.asarray(values.get(kind, 0.0), jnp.float64)
             return jnp.stack([jnp.asarray(values.get(f"{kind}_{c}", both), jnp.float64) for c in ("flap", "chord")])
@@ -123,9 +121,6 @@ class WingModel:
         if not self.piezo:
             m = jaxbeam.modes(b, n_terms=self.n_terms)
             return {"frequencies": m.frequencies[:k], "mass": b.section().b[0] * b.length}
-        from jaxbeam.closed_loop import closed_loop
-        from jaxbeam.piezo import adaptive_beam
-
         layout = self.layout(values)
         cl = closed_loop(b, layout, self.gains(values), n_terms=self.n_terms, n_modes=k, check=False)
         ab = adaptive_beam(b, layout)

@@ -25,8 +25,7 @@ def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n
     base = {k: v for k, v in values.items() if not k.startswith("kv")}
     f = jax.jit(jax.vmap(lambda kv: model.outputs({**base, "kv": kv})["damping"]))
     xi = np.asarray(f(jnp.asarray(kvs)))
-    plt_ = plt
-    fig, ax = plt_.subplots(figsize=(5.5, 3.6))
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
     for j in range(min(xi.shape[1], 4)):
         ax.plot(kvs, xi[:, j], label=f"mode {j + 1}")
     if "kv" in values:
@@ -38,11 +37,12 @@ def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt_.close(fig)
+    plt.close(fig)
 
 
-def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: float = 0.5, n: int = 1500):
-    """Tip flapwise deflection after a unit tip impulse, initial vs optimised design."""
+def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: float = 0.3, n: int = 1500):
+    """Tip flapwise deflection after a unit tip impulse (1 N s), initial vs optimised design, under
+    their velocity feedback."""
     from jaxbeam.response import impulse_response
 
     plt = _plt()
@@ -50,8 +50,9 @@ def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: flo
     t = np.linspace(0.0, t_end, n)
     for label, vals in (("initial", before), ("optimised", after)):
         beam, layout, g = model.beam(vals), model.layout(vals), model.gains(vals)
-        r = impulse_response(beam, layout, g, t, n_terms=model.n_terms)
-        ax.plot(t, np.asarray(r.tip_deflection_flap), label=label)
+        r = impulse_response(beam, layout, t, law="velocity", g=g, direction="flap", n_terms=model.n_terms)
+        ax.plot(t, np.asarray(r.tip_deflection), label=f"{label} (ply angle {float(vals.get('ply_angle', 0)):.1f}°, "
+                f"K_v = {float(vals.get('kv', 0)):.3g} s)")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("tip flapwise deflection [m]")
     ax.set_title("unit tip impulse response")

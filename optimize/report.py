@@ -13,7 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .drivers import OptimizeResult, Problem
+from .drivers import OptimizeResult, Problem, compiled
+
+
+def jax_to_np(tree) -> dict:
+    return {k: np.asarray(v) for k, v in tree.items()}
 
 
 def physical_objective(problem: Problem, value: float) -> tuple[float, str, str]:
@@ -61,6 +65,14 @@ class _GridObjective:
         return {"objective": f, "violation": jnp.max(jax.nn.relu(g))}
 
 
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"cannot serialise {type(o).__name__}")
+
+
 def write_report(
     out_dir, problem: Problem, result: OptimizeResult, *, grid=None, extra: dict | None = None, title: str = ""
 ) -> dict:
@@ -82,6 +94,7 @@ def write_report(
         "driver": result.driver,
         "constraint_violation": result.constraint_violation,
         "initial_design": problem.space.as_dict(problem.space.initial),
+        "initial_outputs": {k: v.tolist() for k, v in jax_to_np(compiled(problem)["outputs"](problem.space.initial)).items()},
         "outputs": {k: np.asarray(v).tolist() for k, v in (result.outputs or {}).items()},
         "wall_time_s": result.wall_time_s,
     }
@@ -91,7 +104,7 @@ def write_report(
         rep["grid_check"] = grid
     if extra:
         rep.update(extra)
-    (out / "report.json").write_text(json.dumps(rep, indent=2))
+    (out / "report.json").write_text(json.dumps(rep, indent=2, default=_json_default))
     lines = [f"# {title or 'jaxbeam optimisation report'}", "", f"**Problem.** {problem.describe()}", ""]
     lines += [f"**Result.** {'success' if result.success else 'NOT successful'}: {result.message}", ""]
     lines += ["| variable | initial | optimum | unit |", "|---|---|---|---|"]
@@ -103,8 +116,17 @@ def write_report(
               + (f", {100 * gain / abs(obj0):+.1f} %" if obj0 else "") + ")",
               f"- {result.iterations} iterations, {result.evaluations} evaluations, driver {result.driver}, "
               f"{result.wall_time_s:.1f} s"]
+    fn = compiled(problem)
+    g0 = np.asarray(fn["constraints"](problem.space.initial))
+    if g0.size and np.max(g0) > problem.constraint_tol:
+        lines += ["", "The initial design violates: " + "; ".join(
+            c.describe() for c, g in zip(problem.constraints, g0) if g > problem.constraint_tol
+        ) + " — the optimum is both better and feasible."]
     if grid is not None:
         lines += ["", "**Brute-force check.** " + grid["summary"]]
+    out0 = jax_to_np(fn["outputs"](problem.space.initial))
+    lines += ["", "Outputs at the initial design:", ""]
+    lines += [f"- {k}: {np.array2string(np.asarray(v), precision=6)}" for k, v in out0.items()]
     if result.outputs:
         lines += ["", "Outputs at the optimum:", ""]
         for k, v in result.outputs.items():
@@ -152,15 +174,17 @@ def plot_objective_map(path, problem: Problem, axes, values, violation, result: 
         cs = ax.contourf(axes[1], axes[0], Z, levels=30, cmap="viridis")
         fig.colorbar(cs, ax=ax, label=physical_objective(problem, 0.0)[2][:50])
         if np.any(V > problem.constraint_tol):
-            ax.contourf(axes[1], axes[0], (V > problem.constraint_tol).astype(float), levels=[0.5, 1.5],
-                        colors="white", alpha=0.55)
-            ax.contour(axes[1], axes[0], V, levels=[problem.constraint_tol], colors="w", linewidths=1)
+            bad = (V > problem.constraint_tol).astype(float)
+            ax.contourf(axes[1], axes[0], bad, levels=[0.5, 1.5], colors="none", hatches=["///"])
+            cs_b = ax.contour(axes[1], axes[0], bad, levels=[0.5], colors="k", linewidths=1.2)
+            names = "; ".join(c.describe() for c in problem.constraints)
+            ax.clabel(cs_b, fmt={0.5: f"constraint: {names}"}, fontsize=7)
         ax.plot(result.x[1], result.x[0], "r*", ms=14, label="optimum (gradient)")
         ax.plot(grid_best[1], grid_best[0], "wx", ms=9, mew=2, label="best grid point")
         ax.set_xlabel(f"{sp.names[1]} [{sp.variables[1].unit}]")
         ax.set_ylabel(f"{sp.names[0]} [{sp.variables[0].unit}]")
-        ax.set_title("objective map (shaded: infeasible)")
-    ax.legend(loc="best", fontsize=8)
+        ax.set_title("objective map (hatched: infeasible)")
+    ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
