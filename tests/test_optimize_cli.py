@@ -1,0 +1,130 @@
+"""The optimize command line, PROBLEM.toml / SWEEP.toml validation, and the built-in main job."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import jaxbeam  # noqa: F401
+from jaxbeam.cli import main
+from optimize.cli import default_problem_path
+from optimize.config import load_problem, parse_problem, parse_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_placement_problem_file_end_to_end(tmp_path, capsys):
+    rc = main(["optimize", str(ROOT / "examples" / "placement_problem.toml"), "--out", str(tmp_path), "--quiet"])
+    assert rc == 0
+    rep = json.loads((tmp_path / "report.json").read_text())
+    assert set(rep) >= {"design", "objective", "initial_objective", "success", "iterations", "evaluations"}
+    assert rep["success"] is True
+    f = np.array(rep["outputs"]["frequencies"])
+    np.testing.assert_allclose(f, [550.0, 2300.0], rtol=1e-4)
+    assert rep["grid_check"]["agrees"]
+    for name in ("report.md", "convergence.png", "objective_map.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_sweep_file_end_to_end(tmp_path):
+    rc = main(["sweep", str(ROOT / "examples" / "ply_angle_sweep.toml"), "--out", str(tmp_path), "--quiet"])
+    assert rc == 0
+    z = np.load(tmp_path / "sweep.npz")
+    assert z["samples"].shape == (91, 1) and z["frequencies"].shape == (91, 4)
+    # the diamond's flap and chord frequencies coincide at every angle
+    np.testing.assert_allclose(z["frequencies"][:, 0], z["frequencies"][:, 1], rtol=1e-9)
+    assert (tmp_path / "sweep.csv").read_text().splitlines()[0].startswith("ply_angle,frequencies_1")
+    assert (tmp_path / "sweep.png").stat().st_size > 0
+
+
+def test_sensitivity_cli_json(capsys):
+    rc = main(["sensitivity", "--example", "box-beam", "--ply-angle", "30", "--n-terms", "6", "--modes", "2", "--json"])
+    res = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    assert res["normalised"]["frequencies[0]"]["rho"] == pytest.approx(-0.5, abs=1e-9)
+    assert set(res["variables"]) >= {"ply_angle_1", "ply_thickness_6", "width", "depth", "length", "E1", "G12"}
+
+
+@pytest.mark.parametrize(
+    "mutate, match",
+    [
+        (lambda d: d.update(colour=1), r"unknown key\(s\) \['colour'\] in \[problem file\]"),
+        (lambda d: d["model"].update(base="wing"), r"unknown base design 'wing'"),
+        (lambda d: d["variables"].update(ply_angel={"lower": 0, "upper": 1}), r"unknown design variable\(s\) \['ply_angel'\]"),
+        (lambda d: d["variables"]["kv"].update(upper=-1.0), r"lower=0.0 must be < upper=-1.0"),
+        (lambda d: d["objective"].update(type="max-fun"), r"type = 'max-fun' must be one of"),
+        (lambda d: d["constraints"][0].update(mode=9), r"mode 9 exceeds"),
+        (lambda d: d["driver"].update(method="scipy:COBYLA"), r"method = 'scipy:COBYLA'"),
+        (lambda d: (d["model"].update(piezo=False), d["variables"].pop("kv")), r"max-min-damping needs \[model\] piezo = true"),
+        (lambda d: d["model"].update(piezo=False), r"unknown design variable\(s\) \['kv'\]"),
+        (lambda d: d["grid"].update(levels=[3]), r"one entry per variable"),
+    ],
+)
+def test_problem_file_errors_name_the_value(mutate, match):
+    import tomllib
+
+    data = tomllib.loads(default_problem_path().read_text())
+    mutate(data)
+    with pytest.raises(ValueError, match=match):
+        parse_problem(data)
+
+
+def test_sweep_file_errors():
+    base = {"model": {"base": "box-beam"}, "variables": {"ply_angle": {"lower": 0, "upper": 90, "levels": 3}}}
+    with pytest.raises(ValueError, match=r"\[output\] keys = \['damping'\]"):
+        parse_sweep({**base, "output": {"keys": ["damping"]}})
+    with pytest.raises(ValueError, match=r"method = 'sobol'"):
+        parse_sweep({**base, "sampling": {"method": "sobol"}})
+    cfg = parse_sweep({**base, "sampling": {"method": "lhs", "n": 7, "seed": 1}})
+    assert cfg.samples.shape == (7, 1)
+
+
+def test_model_imported_lazily_inside_a_trace_does_not_break_later_calls():
+    # Regression: optimize.model once imported jaxbeam.piezo inside the traced function; the module's
+    # constants then became tracers of that trace and later compiled functions failed with
+    # "Execution supplied 1 arguments but compiled program expected N".
+    code = (
+        "import numpy as np, jax, optimize as o\n"
+        "m = o.WingModel(base='diamond-wing', n_terms=4, n_frequencies=2, piezo=True)\n"
+        "f = jax.jit(lambda th, kv: m.outputs({'ply_angle': th, 'kv': kv}))\n"
+        "g = jax.jit(jax.grad(lambda th: m.outputs({'ply_angle': th, 'kv': 0.05})['damping'].sum()))\n"
+        "f(0.0, 0.0)\n"
+        "for kv in np.linspace(0.01, 0.1, 3): f(0.0, kv); g(kv * 100)\n"
+        "print('ok')\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr[-2000:]
+
+
+def test_default_problem_is_valid_and_documented():
+    cfg = load_problem(default_problem_path())
+    assert cfg.model.base == "diamond-wing" and cfg.model.piezo
+    assert cfg.problem.space.names == ("ply_angle", "kv")
+    assert cfg.driver.n_starts >= 8
+    # the untailored start (hoop fibres) is below the frequency floor: the optimiser must stiffen the wing
+    from optimize.drivers import compiled
+
+    g0 = np.asarray(compiled(cfg.problem)["constraints"](cfg.problem.space.initial))
+    assert g0[0] > 0
+
+
+@pytest.mark.slow
+def test_main_job_default_run(tmp_path):
+    """`jaxbeam optimize` on built-in defaults: 8 starts agree, the grid check agrees, report written."""
+    res = subprocess.run([sys.executable, "-m", "jaxbeam.cli", "optimize", "--out", str(tmp_path), "--quiet"],
+                         capture_output=True, text=True, timeout=1200)
+    assert res.returncode == 0, res.stderr[-3000:]
+    rep = json.loads((tmp_path / "report.json").read_text())
+    assert rep["success"] and rep["grid_check"]["agrees"]
+    assert rep["objective"] > rep["initial_objective"]
+    assert rep["outputs"]["frequencies"][0] >= 175.0 * (1 - 1e-6)
+    xs = np.array([s["x"] for s in rep["starts"]])
+    objs = np.array([s["objective"] for s in rep["starts"]])
+    assert len(xs) >= 8
+    assert np.ptp(xs[:, 0]) < 0.01 and np.ptp(xs[:, 1]) < 1e-3  # every start reaches the same optimum
+    assert np.ptp(objs) < 1e-4
+    for name in ("report.md", "convergence.png", "objective_map.png", "damping_vs_kv.png", "impulse_response.png"):
+        assert (tmp_path / name).stat().st_size > 0
