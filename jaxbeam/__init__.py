@@ -7,7 +7,17 @@ a pure JAX function over frozen pytrees: jit-compiled, vmappable over designs an
 Importing jaxbeam enables float64 and guards against a CPU LAPACK deadlock (see :mod:`jaxbeam._config`).
 """
 
-from . import _config  # noqa: F401  (must run before anything touches JAX)
+# Every module is imported here, outside any trace: a module first imported inside a jit trace would build
+# its module-level constants (materials, piezo constants) as tracers of that trace.
+from . import (  # noqa: E402,F401
+    _config,  # noqa: F401  (must run before anything touches JAX)
+    closed_loop,
+    control_design,
+    lqr,
+    piezo,
+    response,
+    timoshenko,
+)
 from .beam import Beam, beam, box_beam, check_beam, diamond_beam
 from .eigen import eigh_safe, generalized_eigh
 from .examples import EXAMPLES, box_beam_table_3_1, diamond_wing, uniform_laminate
@@ -24,10 +34,6 @@ from .materials import (
 )
 from .modes import Modes, frequencies, matrices, modes
 from .section import SectionProperties, box_points, diamond_points, section_properties
-
-# Every module is imported here, outside any trace: a module first imported inside a jit trace would build
-# its module-level constants (materials, piezo constants) as tracers of that trace.
-from . import closed_loop, control_design, lqr, piezo, response, timoshenko  # noqa: E402,F401
 
 __version__ = "0.1.0"
 

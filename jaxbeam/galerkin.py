@@ -40,7 +40,7 @@ Models:
 from __future__ import annotations
 
 import dataclasses
-from functools import lru_cache
+from functools import cache
 
 import jax
 import jax.numpy as jnp
@@ -129,7 +129,7 @@ def get_model(model: str | ModelSpec) -> ModelSpec:
 # --- basis ---------------------------------------------------------------------------------------------
 
 
-@lru_cache(maxsize=None)
+@cache
 def _basis_series(n: int, order: int) -> tuple[tuple[np.ndarray, ...], ...]:
     """Legendre-series coefficients on [0, 1] of N_k and its first two ξ-derivatives."""
     xi = npleg.Legendre([0.5, 0.5], domain=[0, 1])  # ξ = (1 + t)/2, t = 2ξ − 1
@@ -148,7 +148,7 @@ def basis_values(n: int, order: int, xi, derivative: int = 0) -> np.ndarray:
     return np.stack([series[derivative](xi) for series in _basis_series(n, order)])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _operators(model: ModelSpec, n: int) -> tuple[np.ndarray, np.ndarray, tuple[int, ...], tuple[int, ...]]:
     """Precomputed integral tensors.
 

@@ -63,7 +63,7 @@ polynomial of degree ≤ 2 in s there, so two points per wall are already exact.
 from __future__ import annotations
 
 import dataclasses
-from functools import lru_cache
+from functools import cache
 
 import jax
 import jax.numpy as jnp
@@ -216,7 +216,7 @@ def check_walls(points, walls) -> None:
 # --- quadrature ----------------------------------------------------------------------------------------
 
 
-@lru_cache(maxsize=None)
+@cache
 def _gauss(n: int) -> tuple[np.ndarray, np.ndarray]:
     x, w = np.polynomial.legendre.leggauss(n)
     return x, w

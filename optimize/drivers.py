@@ -247,7 +247,6 @@ def minimize_optax(
 ) -> OptimizeResult:
     """optax ``adam`` or ``lbfgs`` on the unbounded transform, ``n_starts`` Latin-hypercube starts run
     together under ``vmap`` (one compiled step for all starts and steps). Constraints as penalty."""
-    import optax
 
     if optimizer not in ("adam", "lbfgs"):
         raise ValueError(f"optimizer={optimizer!r}: choose 'adam' or 'lbfgs'")
