@@ -104,13 +104,23 @@ def _damping_plots(out: Path, cfg, res, args) -> None:
 
 def run_sweep(args) -> int:
     from .config import load_sweep
-    from .sweep import SweepSpec, evaluate, save_csv, save_npz
+    from .sweep import SweepSpec, evaluate, save_csv, save_npz, track_modes
 
     cfg = load_sweep(args.sweep)
     workers = args.workers or cfg.workers
     spec = SweepSpec(cfg.model.outputs, cfg.space.names, cfg.output_keys, cfg.space.fixed, chunk=cfg.chunk)
     _say(args, f"sweep: {cfg.samples.shape[0]} designs over {', '.join(cfg.space.names)}; chunk {cfg.chunk}, {workers} worker(s)")
+    keys = cfg.output_keys + (("mode_vectors",) if cfg.track and "mode_vectors" not in cfg.output_keys else ())
+    if keys != cfg.output_keys:
+        spec = SweepSpec(cfg.model.outputs, cfg.space.names, keys, cfg.space.fixed, chunk=cfg.chunk)
     res = evaluate(spec, cfg.samples, workers=workers, progress=not args.quiet)
+    if cfg.track:
+        perm = track_modes(res["frequencies"], res["mode_vectors"])
+        res["frequencies"] = np.take_along_axis(res["frequencies"], perm, axis=1)
+        res["tracked_order"] = perm
+        _say(args, "modes tracked by eigenvector continuity (tracked_order holds the solver index of each branch)")
+    if "mode_vectors" not in cfg.output_keys:
+        res.pop("mode_vectors", None)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     save_csv(out / "sweep.csv", cfg.space.names, cfg.samples, res)

@@ -52,6 +52,7 @@ SWEEP.toml::
     workers = 1                  # worker processes (2 uses both cores here)
     [output]
     keys = ["frequencies"]       # model outputs to keep
+    track = false                # 1-D grid only: order modes by eigenvector continuity (veering/crossing)
 """
 
 from __future__ import annotations
@@ -285,6 +286,7 @@ class SweepConfig:
     workers: int
     output_keys: tuple[str, ...]
     source: str
+    track: bool = False
 
 
 def parse_sweep(data: dict, source: str = "<dict>") -> SweepConfig:
@@ -304,13 +306,18 @@ def parse_sweep(data: dict, source: str = "<dict>") -> SweepConfig:
     else:
         raise ValueError(f"[sampling] method = {method!r} must be 'grid' or 'lhs'")
     r = _keys("run", data.get("run", {}), (), ("chunk", "workers"))
-    o = _keys("output", data.get("output", {}), (), ("keys",))
+    o = _keys("output", data.get("output", {}), (), ("keys", "track"))
     keys = o.get("keys", ["frequencies"])
+    track = o.get("track", False)
+    if not isinstance(track, bool):
+        raise ValueError(f"[output] track = {track!r} must be true or false")
+    if track and (len(parsed) != 1 or method != "grid" or model.piezo):
+        raise ValueError("[output] track = true needs a 1-D grid sweep of the free-vibration model (piezo = false)")
     allowed = {"frequencies", "mass"} | ({"damping", "damped_frequencies", "max_real_part"} if model.piezo else set())
     if not isinstance(keys, list) or not keys or any(k not in allowed for k in keys):
         raise ValueError(f"[output] keys = {keys!r} must be a non-empty list from {sorted(allowed)}")
     return SweepConfig(model, space, samples, axes, _int("run", "chunk", r.get("chunk", 1024)),
-                       _int("run", "workers", r.get("workers", 1)), tuple(keys), source)
+                       _int("run", "workers", r.get("workers", 1)), tuple(keys), source, track)
 
 
 def load_sweep(path) -> SweepConfig:

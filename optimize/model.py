@@ -16,7 +16,8 @@ Variable names a wing model understands (units in brackets):
   ``piezo_thickness`` [m] — every layer
 
 Outputs: ``frequencies`` [rad/s] (the ``n_frequencies`` lowest of the free-vibration model of the host, or
-of the adaptive beam at zero gain when ``piezo=True``) and ``mass`` [kg] (b1·L, host + piezo). With
+of the adaptive beam at zero gain when ``piezo=True``) and ``mass`` [kg] (b1·L, host + piezo); without piezo also ``mode_vectors`` (the M-orthonormal Galerkin coordinates of
+those modes, for mode tracking along sweeps). With
 ``piezo=True`` also ``damping`` (ξ, eq 4.45), ``damped_frequencies`` [rad/s] of the ``n_frequencies`` lowest
 closed-loop modes and ``max_real_part`` [1/s] (> 0: unstable).
 """
@@ -120,7 +121,8 @@ class WingModel:
         k = self.n_frequencies
         if not self.piezo:
             m = jaxbeam.modes(b, n_terms=self.n_terms)
-            return {"frequencies": m.frequencies[:k], "mass": b.section().b[0] * b.length}
+            return {"frequencies": m.frequencies[:k], "mass": b.section().b[0] * b.length,
+                    "mode_vectors": m.vectors[:, :k]}
         layout = self.layout(values)
         cl = closed_loop(b, layout, self.gains(values), n_terms=self.n_terms, n_modes=k, check=False)
         ab = adaptive_beam(b, layout)

@@ -65,7 +65,7 @@ def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: flo
 
 def plot_sweep_1d(path, variable, x, results: dict):
     plt = _plt()
-    keys = [k for k in results if np.asarray(results[k]).ndim in (1, 2)]
+    keys = [k for k in results if np.asarray(results[k]).ndim in (1, 2) and k not in ("tracked_order",)]
     fig, axes = plt.subplots(len(keys), 1, figsize=(6, 2.6 * len(keys)), sharex=True, squeeze=False)
     for ax, k in zip(axes[:, 0], keys):
         v = np.asarray(results[k])

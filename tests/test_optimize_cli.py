@@ -40,6 +40,25 @@ def test_sweep_file_end_to_end(tmp_path):
     assert (tmp_path / "sweep.png").stat().st_size > 0
 
 
+def test_tracked_1d_sweep(tmp_path):
+    toml = tmp_path / "s.toml"
+    toml.write_text(
+        '[model]\nbase = "box-beam"\nn_terms = 6\nn_frequencies = 4\n'
+        '[variables]\nply_angle = { lower = 50.0, upper = 80.0, levels = 16 }\n'
+        '[run]\nchunk = 16\n[output]\nkeys = ["frequencies"]\ntrack = true\n'
+    )
+    assert main(["sweep", str(toml), "--out", str(tmp_path), "--quiet", "--no-plots"]) == 0
+    z = np.load(tmp_path / "sweep.npz")
+    perm = z["tracked_order"]
+    assert perm.shape == (16, 4) and all(sorted(p) == [0, 1, 2, 3] for p in perm)
+    # tracked branches are a per-row permutation of the sorted frequencies
+    tracked = z["frequencies"]
+    np.testing.assert_array_equal(np.take_along_axis(np.sort(tracked, axis=1), perm, axis=1), tracked)
+    with pytest.raises(ValueError, match="track = true needs a 1-D grid"):
+        parse_sweep({"model": {"base": "box-beam"}, "variables": {"ply_angle": {"lower": 0, "upper": 9}, "length": {"lower": 0.2, "upper": 0.3}},
+                     "output": {"track": True}})
+
+
 def test_sensitivity_cli_json(capsys):
     rc = main(["sensitivity", "--example", "box-beam", "--ply-angle", "30", "--n-terms", "6", "--modes", "2", "--json"])
     res = json.loads(capsys.readouterr().out)
