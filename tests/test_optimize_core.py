@@ -200,3 +200,23 @@ def test_optimize_never_imported_by_jaxbeam():
                          capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "False"
     del code
+
+
+def test_chunked_sweep_memory_does_not_grow_with_the_number_of_designs():
+    # peak RSS of a sweep over 16x more designs stays within a few MB of the small one (one chunk in memory)
+    code = (
+        "import sys, resource, numpy as np, optimize as o\n"
+        "from optimize.sweep import SweepSpec, evaluate\n"
+        "m = o.WingModel(base='box-beam', n_terms=4, n_frequencies=2)\n"
+        "spec = SweepSpec(m.outputs, ('ply_angle',), ('frequencies',), chunk=256)\n"
+        "evaluate(spec, np.linspace(0, 90, 512)[:, None])\n"
+        "r0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "out = evaluate(spec, np.linspace(0, 90, 8192)[:, None])\n"
+        "r1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "print(out['frequencies'].shape[0], (r1 - r0) / 1024)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    n, growth_mib = res.stdout.split()
+    assert int(n) == 8192
+    assert float(growth_mib) < 20.0, growth_mib
