@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from ._toml import check_keys
 from ._validation import require_int_at_least
 from .closed_loop import Gains, gains
 from .lqr import LQRWeights, lqr_weights
@@ -60,14 +61,7 @@ _LQR_KEYS = {"alpha", "beta", "eta"}
 
 
 def _check_keys(where: str, table, allowed: set[str], required: set[str] = frozenset()) -> None:
-    if not isinstance(table, dict):
-        raise ValueError(f"[{where}] must be a table, got {type(table).__name__}")
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ValueError(f"unknown key(s) {unknown} in [{where}]; allowed: {sorted(allowed)}")
-    missing = sorted(required - set(table))
-    if missing:
-        raise ValueError(f"missing key(s) {missing} in [{where}]")
+    check_keys(where, table, tuple(sorted(required)), tuple(sorted(allowed - set(required))))
 
 
 def _number(where: str, key: str, v):

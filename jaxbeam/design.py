@@ -29,10 +29,10 @@ installed (piezoelectric layers and feedback gains).
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from pathlib import Path
 from typing import Any
 
+from ._toml import check_keys, number, numbers, read_toml
 from .beam import Beam, box_beam, diamond_beam
 from .beam import beam as make_beam
 from .examples import BOX, DIAMOND, EXAMPLES, N_PLIES
@@ -59,30 +59,6 @@ class Design:
     control: Any = None
 
 
-def _check_keys(where: str, table: Any, required: tuple[str, ...], optional: tuple[str, ...] = ()) -> dict:
-    if not isinstance(table, dict):
-        raise ValueError(f"[{where}] must be a table, got {type(table).__name__}")
-    unknown = sorted(set(table) - set(required) - set(optional))
-    if unknown:
-        raise ValueError(f"unknown key(s) {unknown} in [{where}]; allowed: {sorted(set(required) | set(optional))}")
-    missing = [k for k in required if k not in table]
-    if missing:
-        raise ValueError(f"missing key(s) {missing} in [{where}]")
-    return table
-
-
-def _number(where: str, key: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"[{where}] {key} = {value!r} must be a number")
-    return float(value)
-
-
-def _numbers(where: str, key: str, value) -> list[float]:
-    if not isinstance(value, list) or not value:
-        raise ValueError(f"[{where}] {key} = {value!r} must be a non-empty list of numbers")
-    return [_number(where, key, v) for v in value]
-
-
 def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     """Validate a parsed DESIGN.toml dictionary and build the design."""
     if not isinstance(data, dict):
@@ -100,8 +76,8 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
         raise ValueError("[materials] must hold tables [materials.NAME]")
     for name, table in user_mats.items():
         where = f"materials.{name}"
-        _check_keys(where, table, _MATERIAL_KEYS)
-        materials[name] = orthotropic(**{k: _number(where, k, table[k]) for k in _MATERIAL_KEYS})
+        check_keys(where, table, _MATERIAL_KEYS)
+        materials[name] = orthotropic(**{k: number(where, k, table[k]) for k in _MATERIAL_KEYS})
 
     sec = data["section"]
     if not isinstance(sec, dict) or "shape" not in sec:
@@ -109,32 +85,32 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     shape = sec["shape"]
     if shape not in _SECTION_KEYS:
         raise ValueError(f"[section] shape = {shape!r} must be one of {sorted(_SECTION_KEYS)}")
-    _check_keys("section", sec, _SECTION_KEYS[shape])
+    check_keys("section", sec, _SECTION_KEYS[shape])
 
-    lam_t = _check_keys("laminate", data["laminate"], _LAMINATE_KEYS)
+    lam_t = check_keys("laminate", data["laminate"], _LAMINATE_KEYS)
     mat_name = lam_t["material"]
     if not isinstance(mat_name, str) or mat_name not in materials:
         raise ValueError(
             f"[laminate] material = {mat_name!r} is neither a [materials.NAME] table nor built in; "
             f"known: {sorted(materials)}"
         )
-    angles = _numbers("laminate", "angles_deg", lam_t["angles_deg"])
+    angles = numbers("laminate", "angles_deg", lam_t["angles_deg"])
     pt = lam_t["ply_thickness"]
-    thickness = _numbers("laminate", "ply_thickness", pt) if isinstance(pt, list) else _number("laminate", "ply_thickness", pt)
+    thickness = numbers("laminate", "ply_thickness", pt) if isinstance(pt, list) else number("laminate", "ply_thickness", pt)
     lam = laminate(angles, thickness, materials[mat_name])
 
-    beam_t = _check_keys("beam", data["beam"], _BEAM_KEYS)
-    length = _number("beam", "length", beam_t["length"])
+    beam_t = check_keys("beam", data["beam"], _BEAM_KEYS)
+    length = number("beam", "length", beam_t["length"])
 
     if shape == "box":
-        b = box_beam(_number("section", "width", sec["width"]), _number("section", "depth", sec["depth"]), lam, length)
+        b = box_beam(number("section", "width", sec["width"]), number("section", "depth", sec["depth"]), lam, length)
     elif shape == "diamond":
-        b = diamond_beam(_number("section", "width", sec["width"]), _number("section", "depth", sec["depth"]), lam, length)
+        b = diamond_beam(number("section", "width", sec["width"]), number("section", "depth", sec["depth"]), lam, length)
     else:
         pts = sec["points"]
         if not isinstance(pts, list) or not all(isinstance(p, list) and len(p) == 2 for p in pts):
             raise ValueError(f"[section] points = {pts!r} must be a list of [x, y] pairs")
-        b = make_beam([[_number("section", "points", v) for v in p] for p in pts], lam, length)
+        b = make_beam([[number("section", "points", v) for v in p] for p in pts], lam, length)
 
     piezo = control = None
     if "piezo" in data or "control" in data:
@@ -151,16 +127,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
 
 def load_design(path: str | Path) -> Design:
     """Read and validate a DESIGN.toml file."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise ValueError(f"cannot read design file {str(path)!r}: {err.strerror}") from err
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path}: invalid TOML: {err}") from err
-    return parse_design(data, source=str(path))
+    return parse_design(read_toml(path), source=str(path))
 
 
 def example_raw(name: str, ply_angle_deg: float) -> dict[str, Any]:

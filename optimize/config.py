@@ -58,11 +58,10 @@ SWEEP.toml::
 from __future__ import annotations
 
 import dataclasses
-import tomllib
-from pathlib import Path
-from typing import Any
 
 import numpy as np
+
+from jaxbeam._toml import check_keys, integer, number, read_toml
 
 from . import objectives as obj
 from .drivers import Problem
@@ -77,54 +76,20 @@ def unit_of(name: str) -> str:
     return "deg" if name.startswith("ply_angle") else UNITS.get(name, "")
 
 
-def _keys(where: str, table: Any, required=(), optional=()) -> dict:
-    if not isinstance(table, dict):
-        raise ValueError(f"[{where}] must be a table")
-    unknown = sorted(set(table) - set(required) - set(optional))
-    if unknown:
-        raise ValueError(f"unknown key(s) {unknown} in [{where}]; allowed: {sorted(set(required) | set(optional))}")
-    missing = [k for k in required if k not in table]
-    if missing:
-        raise ValueError(f"missing key(s) {missing} in [{where}]")
-    return table
-
-
-def _num(where, key, v) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ValueError(f"[{where}] {key} = {v!r} must be a number")
-    return float(v)
-
-
-def _int(where, key, v, minimum=1) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise ValueError(f"[{where}] {key} = {v!r} must be an integer >= {minimum}")
-    return v
-
-
-def _read(path) -> dict:
-    path = Path(path)
-    try:
-        return tomllib.loads(path.read_text())
-    except OSError as err:
-        raise ValueError(f"cannot read {str(path)!r}: {err.strerror}") from err
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path}: invalid TOML: {err}") from err
-
-
 def parse_model(t: dict) -> WingModel:
-    t = _keys("model", t, (), ("base", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies"))
+    t = check_keys("model", t, (), ("base", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies"))
     kw = {}
     if "base" in t:
         kw["base"] = t["base"]
     for k in ("n_terms", "n_frequencies", "n_plies"):
         if k in t:
-            kw[k] = _int("model", k, t[k])
+            kw[k] = integer("model", k, t[k])
     if "piezo" in t:
         if not isinstance(t["piezo"], bool):
             raise ValueError(f"[model] piezo = {t['piezo']!r} must be true or false")
         kw["piezo"] = t["piezo"]
     if "piezo_thickness" in t:
-        kw["piezo_thickness"] = _num("model", "piezo_thickness", t["piezo_thickness"])
+        kw["piezo_thickness"] = number("model", "piezo_thickness", t["piezo_thickness"])
     return WingModel(**kw)
 
 
@@ -135,9 +100,9 @@ def parse_variables(t: dict, model: WingModel, extra=()) -> list[tuple[Variable,
     out = []
     for name, spec in t.items():
         where = f"variables.{name}"
-        spec = _keys(where, spec, ("lower", "upper"), ("initial",) + tuple(extra))
-        init = _num(where, "initial", spec["initial"]) if "initial" in spec else None
-        var = Variable(name, _num(where, "lower", spec["lower"]), _num(where, "upper", spec["upper"]), init, unit_of(name))
+        spec = check_keys(where, spec, ("lower", "upper"), ("initial",) + tuple(extra))
+        init = number(where, "initial", spec["initial"]) if "initial" in spec else None
+        var = Variable(name, number(where, "lower", spec["lower"]), number(where, "upper", spec["upper"]), init, unit_of(name))
         out.append((var, spec))
     return out
 
@@ -146,17 +111,17 @@ def parse_fixed(t: dict, model: WingModel) -> dict[str, float]:
     if not isinstance(t, dict):
         raise ValueError("[fixed] must be a table of name = value")
     model.check_names(list(t))
-    return {k: _num("fixed", k, v) for k, v in t.items()}
+    return {k: number("fixed", k, v) for k, v in t.items()}
 
 
 def _modes(where, v) -> tuple[int, ...]:
     if not isinstance(v, list) or not v:
         raise ValueError(f"[{where}] modes = {v!r} must be a non-empty list of 1-based mode numbers")
-    return tuple(_int(where, "modes", m) - 1 for m in v)
+    return tuple(integer(where, "modes", m) - 1 for m in v)
 
 
 def parse_objective(t: dict, model: WingModel):
-    t = _keys("objective", t, ("type",), ("modes", "tau", "targets", "tolerance", "weights", "lower_mode", "upper_mode"))
+    t = check_keys("objective", t, ("type",), ("modes", "tau", "targets", "tolerance", "weights", "lower_mode", "upper_mode"))
     kind = t["type"]
     allowed = {
         "max-min-damping": ("modes", "tau"), "frequency-placement": ("modes", "targets", "tolerance", "weights"),
@@ -164,12 +129,12 @@ def parse_objective(t: dict, model: WingModel):
     }
     if kind not in allowed:
         raise ValueError(f"[objective] type = {kind!r} must be one of {sorted(allowed)}")
-    _keys("objective", t, ("type",), allowed[kind])
+    check_keys("objective", t, ("type",), allowed[kind])
     tol = None
     if kind == "max-min-damping":
         if not model.piezo:
             raise ValueError("[objective] max-min-damping needs [model] piezo = true")
-        o = obj.MaximizeMinDamping(_modes("objective", t.get("modes", [1])), _num("objective", "tau", t.get("tau", 1e-3)))
+        o = obj.MaximizeMinDamping(_modes("objective", t.get("modes", [1])), number("objective", "tau", t.get("tau", 1e-3)))
     elif kind == "frequency-placement":
         if "targets" not in t or "modes" not in t:
             raise ValueError("[objective] frequency-placement needs modes and targets")
@@ -178,13 +143,13 @@ def parse_objective(t: dict, model: WingModel):
             raise ValueError(f"[objective] targets = {targets!r} must be a list (rad/s)")
         w = t.get("weights")
         o = obj.FrequencyPlacement(
-            _modes("objective", t["modes"]), tuple(_num("objective", "targets", x) for x in targets),
-            None if w is None else tuple(_num("objective", "weights", x) for x in w),
+            _modes("objective", t["modes"]), tuple(number("objective", "targets", x) for x in targets),
+            None if w is None else tuple(number("objective", "weights", x) for x in w),
         )
-        tol = _num("objective", "tolerance", t.get("tolerance", 1e-4))
+        tol = number("objective", "tolerance", t.get("tolerance", 1e-4))
     elif kind == "max-separation":
-        o = obj.MaximizeSeparation(_int("objective", "lower_mode", t.get("lower_mode", 1)) - 1,
-                                   _int("objective", "upper_mode", t.get("upper_mode", 2)) - 1)
+        o = obj.MaximizeSeparation(integer("objective", "lower_mode", t.get("lower_mode", 1)) - 1,
+                                   integer("objective", "upper_mode", t.get("upper_mode", 2)) - 1)
     else:
         o = obj.MinimizeMass()
     for m in getattr(o, "modes", ()):
@@ -199,16 +164,16 @@ def parse_constraints(items, model: WingModel) -> tuple:
     out = []
     for k, c in enumerate(items):
         where = f"constraints[{k}]"
-        c = _keys(where, c, ("type", "value"), ("mode",))
+        c = check_keys(where, c, ("type", "value"), ("mode",))
         kind = c["type"]
         if kind in ("frequency-floor", "frequency-ceiling"):
-            mode = _int(where, "mode", c.get("mode", 1)) - 1
+            mode = integer(where, "mode", c.get("mode", 1)) - 1
             if mode >= model.n_frequencies:
                 raise ValueError(f"[{where}] mode {mode + 1} exceeds [model] n_frequencies = {model.n_frequencies}")
             cls = obj.FrequencyFloor if kind == "frequency-floor" else obj.FrequencyCeiling
-            out.append(cls(mode, _num(where, "value", c["value"])))
+            out.append(cls(mode, number(where, "value", c["value"])))
         elif kind == "mass-budget":
-            out.append(obj.MassBudget(_num(where, "value", c["value"])))
+            out.append(obj.MassBudget(number(where, "value", c["value"])))
         else:
             raise ValueError(f"[{where}] type = {kind!r} must be frequency-floor, frequency-ceiling or mass-budget")
     return tuple(out)
@@ -227,7 +192,7 @@ _METHODS = ("scipy:SLSQP", "scipy:L-BFGS-B", "scipy:trust-constr", "optax:lbfgs"
 
 
 def parse_driver(t: dict) -> DriverConfig:
-    t = _keys("driver", t, (), ("method", "n_starts", "steps", "seed", "learning_rate"))
+    t = check_keys("driver", t, (), ("method", "n_starts", "steps", "seed", "learning_rate"))
     kw = {}
     if "method" in t:
         if t["method"] not in _METHODS:
@@ -235,11 +200,11 @@ def parse_driver(t: dict) -> DriverConfig:
         kw["method"] = t["method"]
     for k in ("n_starts", "steps"):
         if k in t:
-            kw[k] = _int("driver", k, t[k])
+            kw[k] = integer("driver", k, t[k])
     if "seed" in t:
-        kw["seed"] = _int("driver", "seed", t["seed"], 0)
+        kw["seed"] = integer("driver", "seed", t["seed"], 0)
     if "learning_rate" in t:
-        kw["learning_rate"] = _num("driver", "learning_rate", t["learning_rate"])
+        kw["learning_rate"] = number("driver", "learning_rate", t["learning_rate"])
     return DriverConfig(**kw)
 
 
@@ -253,7 +218,7 @@ class ProblemConfig:
 
 
 def parse_problem(data: dict, source: str = "<dict>") -> ProblemConfig:
-    _keys("problem file", data, ("model", "variables", "objective"), ("fixed", "constraints", "driver", "grid"))
+    check_keys("problem file", data, ("model", "variables", "objective"), ("fixed", "constraints", "driver", "grid"))
     model = parse_model(data["model"])
     variables = [v for v, _ in parse_variables(data["variables"], model)]
     fixed = parse_fixed(data.get("fixed", {}), model)
@@ -262,9 +227,9 @@ def parse_problem(data: dict, source: str = "<dict>") -> ProblemConfig:
     driver = parse_driver(data.get("driver", {}))
     levels = None
     if "grid" in data:
-        g = _keys("grid", data["grid"], ("levels",))
+        g = check_keys("grid", data["grid"], ("levels",))
         lv = g["levels"]
-        levels = tuple(_int("grid", "levels", v, 1) for v in (lv if isinstance(lv, list) else [lv] * len(variables)))
+        levels = tuple(integer("grid", "levels", v, 1) for v in (lv if isinstance(lv, list) else [lv] * len(variables)))
         if len(levels) != len(variables):
             raise ValueError(f"[grid] levels = {lv!r} needs one entry per variable ({len(variables)})")
     space = DesignSpace.create(variables, fixed)
@@ -273,7 +238,7 @@ def parse_problem(data: dict, source: str = "<dict>") -> ProblemConfig:
 
 
 def load_problem(path) -> ProblemConfig:
-    return parse_problem(_read(path), str(path))
+    return parse_problem(read_toml(path), str(path))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -290,23 +255,23 @@ class SweepConfig:
 
 
 def parse_sweep(data: dict, source: str = "<dict>") -> SweepConfig:
-    _keys("sweep file", data, ("model", "variables"), ("fixed", "sampling", "run", "output"))
+    check_keys("sweep file", data, ("model", "variables"), ("fixed", "sampling", "run", "output"))
     model = parse_model(data["model"])
     parsed = parse_variables(data["variables"], model, extra=("levels",))
     fixed = parse_fixed(data.get("fixed", {}), model)
     space = DesignSpace.create([v for v, _ in parsed], fixed)
-    s = _keys("sampling", data.get("sampling", {}), (), ("method", "n", "seed"))
+    s = check_keys("sampling", data.get("sampling", {}), (), ("method", "n", "seed"))
     method = s.get("method", "grid")
     axes = None
     if method == "grid":
-        levels = [_int(f"variables.{v.name}", "levels", spec.get("levels", 11)) for v, spec in parsed]
+        levels = [integer(f"variables.{v.name}", "levels", spec.get("levels", 11)) for v, spec in parsed]
         samples, axes = space.grid(levels)
     elif method == "lhs":
-        samples = space.latin_hypercube(_int("sampling", "n", s.get("n", 1000)), _int("sampling", "seed", s.get("seed", 0), 0))
+        samples = space.latin_hypercube(integer("sampling", "n", s.get("n", 1000)), integer("sampling", "seed", s.get("seed", 0), 0))
     else:
         raise ValueError(f"[sampling] method = {method!r} must be 'grid' or 'lhs'")
-    r = _keys("run", data.get("run", {}), (), ("chunk", "workers"))
-    o = _keys("output", data.get("output", {}), (), ("keys", "track"))
+    r = check_keys("run", data.get("run", {}), (), ("chunk", "workers"))
+    o = check_keys("output", data.get("output", {}), (), ("keys", "track"))
     keys = o.get("keys", ["frequencies"])
     track = o.get("track", False)
     if not isinstance(track, bool):
@@ -316,9 +281,9 @@ def parse_sweep(data: dict, source: str = "<dict>") -> SweepConfig:
     allowed = {"frequencies", "mass"} | ({"damping", "damped_frequencies", "max_real_part"} if model.piezo else set())
     if not isinstance(keys, list) or not keys or any(k not in allowed for k in keys):
         raise ValueError(f"[output] keys = {keys!r} must be a non-empty list from {sorted(allowed)}")
-    return SweepConfig(model, space, samples, axes, _int("run", "chunk", r.get("chunk", 1024)),
-                       _int("run", "workers", r.get("workers", 1)), tuple(keys), source, track)
+    return SweepConfig(model, space, samples, axes, integer("run", "chunk", r.get("chunk", 1024)),
+                       integer("run", "workers", r.get("workers", 1)), tuple(keys), source, track)
 
 
 def load_sweep(path) -> SweepConfig:
-    return parse_sweep(_read(path), str(path))
+    return parse_sweep(read_toml(path), str(path))
