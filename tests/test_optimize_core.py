@@ -194,12 +194,10 @@ def test_design_sensitivity_homogeneity():
 
 
 def test_optimize_never_imported_by_jaxbeam():
-    code = "import sys, jaxbeam, jaxbeam.cli; jaxbeam.cli.build_parser(); import jaxbeam.modes; print('optimize.drivers' in sys.modules)"
-    # the CLI registers optimize's subcommands (a plugin), but the model package itself must not need it
-    out = subprocess.run([sys.executable, "-c", "import sys, jaxbeam; print(any(m.startswith('optimize') for m in sys.modules))"],
-                         capture_output=True, text=True, timeout=120)
-    assert out.stdout.strip() == "False"
-    del code
+    # data flows one way: the model package must not need (or load) the optimisation layer
+    code = "import sys, jaxbeam; print(any(m == 'optimize' or m.startswith('optimize.') for m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr[-1000:]
 
 
 def test_chunked_sweep_memory_does_not_grow_with_the_number_of_designs():
