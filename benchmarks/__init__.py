@@ -1,0 +1,130 @@
+"""Benchmarks of the closed-loop forward and gradient paths (run ``python -m benchmarks [--quick] [--json]``).
+
+This module holds the benchmark problem shared by the runner and its worker processes: the random design
+family, the jaxbeam pipelines (reduced forward, full reference, eigh-only bound, gradient) and the
+smooth-min objective. Import :mod:`jaxbeam` first (float64 and the PJRT_NPROC guard, SPEC.md §8).
+
+Design vector x = (ply angle θ [deg], K_v [s], width [m], depth [m], span L [m], host wall thickness
+h [m]): a diamond (rhombus) mid-line, [θ]6 graphite-epoxy CUS walls (Table 3.1), two full-span outer 1 mm
+PZT-4 layers (flap and chord channels), velocity feedback K_v on both channels, K_p = 0.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import jaxbeam  # noqa: F401  (float64 and PJRT_NPROC=1, before any computation)
+from jaxbeam.beam import Beam
+from jaxbeam.closed_loop import Gains, adaptive_system, closed_loop_of_system
+from jaxbeam.examples import uniform_laminate
+from jaxbeam.materials import GRAPHITE_EPOXY_TABLE_3_1
+from jaxbeam.piezo import piezo_layer, piezo_layout
+from jaxbeam.reduced import cholesky_inverse, fast_adaptive_system, reduced_closed_loop_of_system, undamped_modal_inputs
+
+VARIABLES = ("ply_angle_deg", "kv_s", "width_m", "depth_m", "length_m", "thickness_m")
+#: sampling ranges. θ ≤ 50°: with the default sensor (eq 4.23, span strain only) C11, C22 change sign
+#: near 53°–69° on this section (the loop then has positive velocity feedback and is unstable).
+#: K_v is log-uniform up to 0.5 s, about 5× the first mode's optimum (≈ 0.1 s at the nominal diamond).
+BOUNDS = {
+    "ply_angle_deg": (0.0, 50.0),
+    "kv_s": (0.005, 0.5),
+    "width_m": (0.15, 0.35),
+    "depth_m": (0.15, 0.35),
+    "length_m": (1.5, 3.0),
+    "thickness_m": (0.006, 0.014),
+}
+#: the nominal §3.4 diamond (exact double frequencies) at θ = 30°, K_v = 0.05 s
+NOMINAL = np.array([30.0, 0.05, 0.254, 0.254, 2.032, 0.01])
+PIEZO_THICKNESS = 1e-3
+N_KEEP = 3  # damping factors reported per design
+SMOOTH_MIN_TEMPERATURE = 0.01
+
+LAYOUT = piezo_layout([piezo_layer("flap", PIEZO_THICKNESS, "PZT-4"), piezo_layer("chord", PIEZO_THICKNESS, "PZT-4")])
+
+
+def sample_designs(n: int, seed: int = 0, *, include_nominal: bool = True) -> np.ndarray:
+    """``n`` random designs (n, 6); K_v log-uniform, the rest uniform; row 0 the nominal diamond."""
+    rng = np.random.default_rng(seed)
+    cols = []
+    for name in VARIABLES:
+        lo, hi = BOUNDS[name]
+        if name == "kv_s":
+            cols.append(np.exp(rng.uniform(np.log(lo), np.log(hi), n)))
+        else:
+            cols.append(rng.uniform(lo, hi, n))
+    X = np.stack(cols, axis=1)
+    if include_nominal and n > 0:
+        X[0] = NOMINAL
+    return X
+
+
+def design(x):
+    """(beam, gains) of one design vector (traceable)."""
+    theta, kv, width, depth, length, h = (x[i] for i in range(6))
+    lam = uniform_laminate(theta, h, GRAPHITE_EPOXY_TABLE_3_1)
+    w, d = 0.5 * width, 0.5 * depth
+    z = jnp.zeros_like(w)
+    pts = jnp.stack([jnp.stack([w, z]), jnp.stack([z, d]), jnp.stack([-w, z]), jnp.stack([z, -d])])
+    beam = Beam(points=pts, walls=lam, length=length)
+    return beam, Gains(kp=jnp.zeros(2), kv=jnp.stack([kv, kv]))
+
+
+def system(x, n_terms: int):
+    beam, g = design(x)
+    return fast_adaptive_system(beam, LAYOUT, n_terms=n_terms), g
+
+
+def forward_one(x, n_terms: int, n_modes: int, n_static: int):
+    """Reduced closed loop: damping factors of the N_KEEP lowest modes, (N_KEEP,)."""
+    sys, g = system(x, n_terms)
+    return reduced_closed_loop_of_system(sys, g, n_modes=n_modes, n_keep=N_KEEP, n_static=n_static).damping
+
+
+def full_one(x, n_terms: int):
+    """Full 2N-state reference (:func:`jaxbeam.closed_loop.closed_loop_of_system` on jaxbeam's own
+    :func:`~jaxbeam.closed_loop.adaptive_system`)."""
+    beam, g = design(x)
+    sys = adaptive_system(beam, LAYOUT, n_terms=n_terms)
+    return closed_loop_of_system(sys, g, N_KEEP).damping
+
+
+def smooth_min(v, tau=SMOOTH_MIN_TEMPERATURE):
+    """−τ log Σ exp(−v/τ): a smooth, symmetric minimum (finite gradients at a degenerate pair)."""
+    return -tau * jax.scipy.special.logsumexp(-v / tau)
+
+
+def objective_one(x, n_terms: int, n_modes: int, n_static: int):
+    """Smooth minimum of the first two damping factors (to maximise)."""
+    return smooth_min(forward_one(x, n_terms, n_modes, n_static)[:2])
+
+
+def standard_form_one(x, n_terms: int):
+    """The symmetric standard form A = L⁻¹ M L⁻ᵀ (K = L Lᵀ) of the undamped problem, for the bound."""
+    sys, _ = system(x, n_terms)
+    Li = cholesky_inverse(sys.K)
+    return Li @ sys.M @ Li.T
+
+
+@cache
+def make_functions(n_terms: int, n_modes: int, n_static: int) -> dict:
+    """The jitted, vmapped batch functions (compiled on first call, per batch size), keyed by name."""
+    return {
+        "forward": jax.jit(jax.vmap(lambda x: forward_one(x, n_terms, n_modes, n_static))),
+        "grad": jax.jit(jax.vmap(jax.value_and_grad(lambda x: objective_one(x, n_terms, n_modes, n_static)))),
+        "full": jax.jit(jax.vmap(lambda x: full_one(x, n_terms))),
+        "standard_form": jax.jit(jax.vmap(lambda x: standard_form_one(x, n_terms))),
+        # the bound: the symmetric eigensolve alone, on precomputed standard-form matrices
+        "bound": jax.jit(jax.vmap(jnp.linalg.eigh)),
+        # for the profile: pieces of the forward path
+        "matrices": jax.jit(jax.vmap(lambda x: system(x, n_terms)[0].K)),
+        "undamped": jax.jit(jax.vmap(lambda x: undamped_modal_inputs(*_kmf(x, n_terms)))),
+    }
+
+
+def _kmf(x, n_terms):
+    sys, _ = system(x, n_terms)
+    return sys.K, sys.M, sys.F

@@ -1,0 +1,629 @@
+"""Benchmark runner: ``python -m benchmarks [--quick] [--json] [--results PATH]``.
+
+Measures, in one process (plus two worker processes for the all-core figures), on the same random designs
+(:func:`benchmarks.sample_designs`), float64:
+
+* baseline — :mod:`benchmarks.baseline_numpy`, a Python loop per design (numpy/scipy, full 2N-state
+  ``scipy.linalg.eig``), single process; cross-checked against jaxbeam's full solution;
+* forward — design → a_ij, b_i → M, K, K_c → reduced closed loop (:mod:`jaxbeam.reduced`) → damping of
+  the 3 lowest modes, jit + vmap, batches 1, 64, 1024, 8192;
+* full — the same with jaxbeam's full 2N-state ``eigvals`` (:func:`jaxbeam.closed_loop.closed_loop_of_system`);
+* bound — ``eigh`` of the same N×N undamped problem (its symmetric standard form) alone, same batch and
+  cores: no design can be evaluated faster than its undamped eigenproblem with these kernels;
+* gradient — reverse-mode gradient of the smooth minimum of the first two damping factors with respect to
+  all six design variables, as a ratio to the forward pass;
+* compile times, recompilation check, n_terms scan (6 … 14), a profile of where the forward time goes,
+  two worker processes (``PJRT_NPROC=1``, ``OPENBLAS_NUM_THREADS=1`` each; SPEC.md §8), and a chunked
+  1e6-design sweep with its peak memory.
+
+Full mode rewrites ``benchmarks/RESULTS.md``; ``--quick`` (small sizes, for the tests) writes only where
+``--results`` says. ``--json`` prints one JSON object on stdout (the text report goes to stderr).
+Timings are medians of interleaved repeats (the machine is shared); ratios compare measurements taken in
+the same run. The benchmark is not a test: nothing here asserts performance, only correctness.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pickle
+import platform
+import resource
+import struct
+import subprocess
+import sys
+import time
+
+# before numpy/JAX load: one OpenBLAS thread in every process (workers and the runner alike). With the
+# default two threads on the shared 2-core host, the gradient's LAPACK calls ran 10–40× slower in some runs
+# (OpenBLAS threads spinning against other jobs); SPEC.md §8 found one thread faster for these sizes anyway.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+if "--worker" in sys.argv:
+    os.environ.setdefault("PJRT_NPROC", "1")
+
+import numpy as np  # noqa: E402, I001
+
+import benchmarks as bm  # noqa: E402  (imports jaxbeam first)
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+
+from benchmarks import baseline_numpy  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+FULL = dict(
+    quick=False, batches=(1, 64, 1024, 8192), scan=(6, 8, 10, 12, 14), scan_batch=1024, conv_designs=128,
+    baseline_designs=300, reps=5, full_batch=1024, grad_batches=(1024,), two_proc_batches=(1024, 8192),
+    two_proc_grad_batches=(1024,), sweep_n=1_000_000, sweep_chunk=1024, converged_tol=1e-7,
+)
+#: --quick: one size of everything and no gradient (its compile alone exceeds the tests' time budget on
+#: the shared host); exercises every other code path, workers and sweep included
+QUICK = dict(
+    quick=True, batches=(64,), scan=(6,), scan_batch=64, conv_designs=8, baseline_designs=8, reps=2,
+    full_batch=64, grad_batches=(), two_proc_batches=(64,), two_proc_grad_batches=(), sweep_n=2048,
+    sweep_chunk=None, converged_tol=1e-5,
+)
+#: reduced-solver settings: retained modes m, static-correction orders p (2m + 4p states)
+N_MODES, N_STATIC = 8, 2
+WORKERS = 2
+CROSSCHECK_TOL = 1e-8
+
+
+def log(*a):
+    print(*a, file=sys.stderr, flush=True)
+
+
+def block(x):
+    return jax.block_until_ready(x)
+
+
+def interleaved(cases: dict, reps: int) -> dict:
+    """Median wall time (s) of each ``name: (fn, args)``, repeats interleaved across cases (after one warm
+    call each), so load changes on the shared machine hit every case alike."""
+    for f, a in cases.values():
+        block(f(*a))
+    times = {k: [] for k in cases}
+    for _ in range(reps):
+        for k, (f, a) in cases.items():
+            t = time.perf_counter()
+            block(f(*a))
+            times[k].append(time.perf_counter() - t)
+    return {k: float(np.median(v)) for k, v in times.items()}
+
+
+def first_call(f, *a) -> float:
+    t = time.perf_counter()
+    block(f(*a))
+    return time.perf_counter() - t
+
+
+def machine() -> dict:
+    cpu = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    import scipy
+
+    return dict(
+        cpu=cpu, cores=os.cpu_count(), python=platform.python_version(), jax=jax.__version__,
+        jaxlib=jax.lib.__version__ if hasattr(jax.lib, "__version__") else jax.__version__,
+        numpy=np.__version__, scipy=scipy.__version__, platform=platform.platform(),
+        pjrt_nproc=os.environ.get("PJRT_NPROC"), load_average=list(os.getloadavg()),
+    )
+
+
+def peak_rss_mib() -> float:
+    """This process's peak resident memory, MiB: VmHWM (``ru_maxrss`` is inherited across fork/exec on
+    Linux, so a worker started by a large runner would report the runner's peak)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+# --- worker processes ----------------------------------------------------------------------------------
+
+
+def _write(stream, obj):
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(struct.pack(">Q", len(data)) + data)
+    stream.flush()
+
+
+def _read(stream):
+    head = stream.read(8)
+    if len(head) < 8:
+        return None
+    (size,) = struct.unpack(">Q", head)
+    return pickle.loads(stream.read(size))
+
+
+def worker_main() -> None:
+    """``python -m benchmarks --worker``: compile once, then answer timed-run and sweep requests."""
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    sys.stdout = sys.stderr
+    state = {}
+    while True:
+        msg = _read(stdin)
+        if msg is None:
+            return
+        op, kw = msg
+        try:
+            if op == "setup":
+                fns = bm.make_functions(kw["n_terms"], kw["n_modes"], kw["n_static"])
+                X = bm.sample_designs(kw["n_designs"], kw["seed"])
+                state.update(fns=fns, X=X, n_terms=kw["n_terms"])
+                compile_s = {}
+                for B in kw["batches"]:
+                    x = jnp.asarray(X[:B])
+                    A = fns["standard_form"](x)
+                    state[("A", B)] = A
+                    for name in kw["names"] + (("grad",) if B in kw["grad_batches"] else ()):
+                        args = (A,) if name == "bound" else (x,)
+                        compile_s[f"{name}@{B}"] = first_call(fns[name], *args)
+                reply = dict(compile_s=compile_s)
+            elif op == "run":
+                B, name, reps = kw["batch"], kw["name"], kw["reps"]
+                f = state["fns"][name]
+                args = (state[("A", B)],) if name == "bound" else (jnp.asarray(state["X"][:B]),)
+                times = []
+                t0 = time.perf_counter()
+                for _ in range(reps):
+                    t = time.perf_counter()
+                    block(f(*args))
+                    times.append(time.perf_counter() - t)
+                reply = dict(times=times, wall=time.perf_counter() - t0)
+            elif op == "sweep":
+                reply = _sweep(state["fns"]["forward"], kw["n"], kw["chunk"], kw["seed"])
+            else:
+                raise ValueError(f"unknown op {op!r}")
+            _write(stdout, ("ok", reply))
+        except Exception as err:  # reported to the parent
+            _write(stdout, ("error", f"{type(err).__name__}: {err}"))
+
+
+def _sweep(forward, n: int, chunk: int, seed: int) -> dict:
+    """Evaluate n designs in fixed-size chunks (last one padded): one compiled function, bounded memory."""
+    out = np.empty((n, bm.N_KEEP))
+    t0 = time.perf_counter()
+    for k, s in enumerate(range(0, n, chunk)):
+        m = min(chunk, n - s)
+        X = bm.sample_designs(chunk, seed * 1_000_003 + k, include_nominal=False)
+        out[s : s + m] = np.asarray(forward(jnp.asarray(X)))[:m]
+    wall = time.perf_counter() - t0
+    finite = np.isfinite(out)
+    return dict(
+        n=n, wall=wall, peak_rss_mib=peak_rss_mib(), finite=int(finite.all(axis=1).sum()),
+        xi1_range=[float(np.nanmin(out[:, 0])), float(np.nanmax(out[:, 0]))],
+        cache_size=int(forward._cache_size()),
+    )
+
+
+class Workers:
+    """Two ``python -m benchmarks --worker`` processes; requests go to all at once."""
+
+    def __init__(self, n: int, timeout: float):
+        env = dict(os.environ, PJRT_NPROC="1", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+        env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+        self.timeout = timeout
+        self.procs = [
+            subprocess.Popen([sys.executable, "-m", "benchmarks", "--worker"], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, env=env, cwd=ROOT)
+            for _ in range(n)
+        ]
+
+    def all(self, op: str, kws: list[dict]):
+        import threading
+
+        t0 = time.perf_counter()
+        for p, kw in zip(self.procs, kws):
+            _write(p.stdin, (op, kw))
+        replies: list = [None] * len(self.procs)
+
+        def recv(i):
+            replies[i] = _read(self.procs[i].stdout)
+
+        threads = [threading.Thread(target=recv, args=(i,), daemon=True) for i in range(len(self.procs))]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(max(1.0, self.timeout - (time.perf_counter() - t0)))
+        wall = time.perf_counter() - t0
+        for i, r in enumerate(replies):
+            if r is None:
+                self.close(kill=True)
+                raise TimeoutError(f"benchmark worker {i} gave no answer to {op!r} within {self.timeout} s")
+            if r[0] != "ok":
+                self.close(kill=True)
+                raise RuntimeError(f"benchmark worker {i} failed on {op!r}: {r[1]}")
+        return [r[1] for r in replies], wall
+
+    def close(self, kill: bool = False):
+        for p in self.procs:
+            try:
+                if kill:
+                    p.kill()
+                else:
+                    p.stdin.close()
+            except OSError:
+                pass
+        for p in self.procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+# --- the benchmark ------------------------------------------------------------------------------------
+
+
+def run(cfg: dict) -> dict:
+    t_start = time.perf_counter()
+    res: dict = dict(machine=machine(), config={k: v for k, v in cfg.items()}, n_modes=N_MODES, n_static=N_STATIC)
+    res["reduced_states"] = 2 * N_MODES + 4 * N_STATIC
+    reps = cfg["reps"]
+    Bmax = max(cfg["batches"])
+    X = bm.sample_designs(max(Bmax, cfg["scan_batch"], cfg["full_batch"]), seed=0)
+
+    # validate one concrete design of the family (the jitted paths skip checks)
+    from jaxbeam.closed_loop import check_design
+
+    beam0, _ = bm.design(jnp.asarray(bm.NOMINAL))
+    check_design(beam0, bm.LAYOUT, 8)
+
+    # 1. convergence in n_terms (full reference) and scaling of forward/bound with n_terms
+    log("== n_terms scan")
+    Xc = jnp.asarray(X[: cfg["conv_designs"]])
+    conv, scan, scan_compile = {}, [], {}
+    for nt in cfg["scan"]:
+        fns = bm.make_functions(nt, N_MODES, N_STATIC)
+        conv[nt] = np.asarray(fns["full"](Xc))
+        xs = jnp.asarray(X[: cfg["scan_batch"]])
+        c_fwd = first_call(fns["forward"], xs)
+        A = fns["standard_form"](xs)
+        c_bnd = first_call(fns["bound"], A)
+        t = interleaved({"forward": (fns["forward"], (xs,)), "bound": (fns["bound"], (A,))}, max(2, reps - 2))
+        B = cfg["scan_batch"]
+        scan_compile[(nt, cfg["scan_batch"])] = dict(forward=c_fwd - t["forward"], bound=c_bnd - t["bound"])
+        scan.append(dict(n_terms=nt, n_dofs=4 * nt, forward_designs_per_s=B / t["forward"],
+                         bound_designs_per_s=B / t["bound"], forward_over_bound=t["bound"] / t["forward"],
+                         forward_compile_s=c_fwd - t["forward"]))
+        log(f"  n_terms={nt}: forward {B / t['forward']:.0f}/s, bound {B / t['bound']:.0f}/s, compile {c_fwd:.1f} s")
+    ref_nt = cfg["scan"][-1]
+    conv_err = {nt: float(np.abs(conv[nt] - conv[ref_nt]).max()) for nt in cfg["scan"]}
+    for row in scan:
+        row["max_abs_change_vs_last"] = conv_err[row["n_terms"]]
+    converged = next((nt for nt in cfg["scan"] if conv_err[nt] < cfg["converged_tol"]), ref_nt)
+    res.update(scan=scan, n_terms=converged, converged_tol=cfg["converged_tol"])
+    nt = converged
+    log(f"== converged n_terms = {nt} (first three damping factors within {cfg['converged_tol']:g} of n_terms={ref_nt})")
+
+    # 2. baseline (numpy loop) and the independent cross-check
+    log("== baseline")
+    nb = cfg["baseline_designs"]
+    baseline_numpy.damping_loop(X[:2], n_terms=nt)  # warm the basis cache
+    tb = []
+    for _ in range(3):
+        t = time.perf_counter()
+        base = baseline_numpy.damping_loop(X[:nb], n_terms=nt)
+        tb.append(time.perf_counter() - t)
+    res["baseline_designs_per_s"] = nb / float(np.median(tb))
+    fns = bm.make_functions(nt, N_MODES, N_STATIC)
+    nfull = min(nb, cfg["full_batch"])
+    full_small = np.asarray(fns["full"](jnp.asarray(X[:nfull])))
+    xcheck = float(np.abs(base[:nfull] - full_small).max())
+    res["baseline_vs_jaxbeam_max_abs"] = xcheck
+    if not xcheck < CROSSCHECK_TOL:
+        raise AssertionError(f"numpy baseline and jaxbeam disagree: max |Δξ| = {xcheck:.3e} > {CROSSCHECK_TOL:g}")
+    log(f"  {res['baseline_designs_per_s']:.0f} designs/s; agrees with jaxbeam full to {xcheck:.2e}")
+
+    # 3. single process: forward, bound, full, gradient per batch; compile times
+    log("== single process")
+    single, compile_s = {}, {}
+    for B in cfg["batches"]:
+        x = jnp.asarray(X[:B])
+        A = fns["standard_form"](x)
+        cases = {"forward": (fns["forward"], (x,)), "bound": (fns["bound"], (A,))}
+        compile_s[f"forward@{B}"] = first_call(fns["forward"], x)
+        compile_s[f"bound@{B}"] = first_call(fns["bound"], A)
+        if B in cfg["grad_batches"]:
+            compile_s[f"grad@{B}"] = first_call(fns["grad"], x)
+            cases["grad"] = (fns["grad"], (x,))
+        if B == cfg["full_batch"]:
+            compile_s[f"full@{B}"] = first_call(fns["full"], x)
+            cases["full"] = (fns["full"], (x,))
+        r = B >= 1024 and reps or max(reps, 5)
+        t = interleaved(cases, r if B < 8192 else max(3, reps - 2))
+        row = {f"{k}_designs_per_s": B / v for k, v in t.items()}
+        row.update({f"{k}_s": v for k, v in t.items()})
+        row["forward_over_bound"] = t["bound"] / t["forward"]
+        if "grad" in t:
+            row["grad_over_forward"] = t["grad"] / t["forward"]
+        single[B] = row
+        log(f"  batch {B}: " + ", ".join(f"{k} {B / v:.0f}/s" for k, v in t.items()))
+    # compile = first call − steady state (functions the n_terms scan compiled already: its measurement)
+    for key in list(compile_s):
+        name, B = key.split("@")
+        earlier = scan_compile.get((nt, int(B)), {}).get(name)
+        compile_s[key] = earlier if earlier is not None else max(0.0, compile_s[key] - single[int(B)][f"{name}_s"])
+    res["single"] = single
+    res["compile_s_all"] = compile_s
+
+    # recompilation: a new batch of the same size must reuse the compiled function
+    B = cfg["full_batch"]
+    Xn = jnp.asarray(bm.sample_designs(B, seed=12345, include_nominal=False))
+    before = fns["forward"]._cache_size(), (fns["grad"]._cache_size() if B in cfg["grad_batches"] else None)
+    t_new = first_call(fns["forward"], Xn)
+    if B in cfg["grad_batches"]:
+        first_call(fns["grad"], Xn)
+    after = fns["forward"]._cache_size(), (fns["grad"]._cache_size() if B in cfg["grad_batches"] else None)
+    res["recompiled_for_new_batch"] = after != before
+    res["new_batch_first_call_s"] = t_new
+
+    # accuracy of the reduced solver against the full solution on the benchmark designs
+    xa = jnp.asarray(X[: cfg["full_batch"]])
+    err = np.abs(np.asarray(fns["forward"](xa)) - np.asarray(fns["full"](xa)))
+    res["reduced_vs_full_max_abs"] = float(err.max())
+    res["reduced_vs_full_designs"] = int(err.shape[0])
+    # the nominal diamond (exact double frequencies) at gains up to 5× its optimum
+    kvs = np.array([0.01, 0.05, 0.1, 0.2, 0.5])
+    Xd = np.repeat(bm.NOMINAL[None], len(kvs), 0)
+    Xd[:, 1] = kvs
+    ed = np.abs(np.asarray(fns["forward"](jnp.asarray(Xd))) - np.asarray(fns["full"](jnp.asarray(Xd))))
+    res["diamond_kv"] = kvs.tolist()
+    res["diamond_reduced_vs_full_max_abs"] = ed.max(axis=1).tolist()
+    if cfg["grad_batches"]:
+        g = np.asarray(fns["grad"](jnp.asarray(Xd))[1])
+        res["diamond_gradient_finite"] = bool(np.isfinite(g).all())
+    else:
+        res["diamond_gradient_finite"] = None
+    log(f"  reduced vs full: max |Δξ| = {err.max():.2e} over {err.shape[0]} designs; diamond {ed.max():.2e}")
+
+    # 4. profile of the forward path at the largest batch (full mode only: it compiles two more functions)
+    Bp = max(b for b in cfg["batches"])
+    res["profile"] = None
+    if cfg["quick"]:
+        Bp = None
+    if Bp is not None:
+        x = jnp.asarray(X[:Bp])
+        A = fns["standard_form"](x)
+        t = interleaved({"forward": (fns["forward"], (x,)), "matrices": (fns["matrices"], (x,)),
+                         "undamped": (fns["undamped"], (x,)), "bound": (fns["bound"], (A,))}, max(2, reps - 2))
+        res["profile"] = dict(
+            batch=Bp, forward_s=t["forward"], assembly_s=t["matrices"], eigh_s=t["bound"],
+            cholesky_inverse_and_projections_s=max(0.0, t["undamped"] - t["matrices"] - t["bound"]),
+            reduced_eigvals_and_rest_s=max(0.0, t["forward"] - t["undamped"]),
+        )
+
+    # 5. two worker processes
+    log("== two worker processes")
+    nd = max(cfg["two_proc_batches"]) // WORKERS
+    workers = Workers(WORKERS, timeout=600 if not cfg["quick"] else 120)
+    two = {}
+    try:
+        half = [b // WORKERS for b in cfg["two_proc_batches"]]
+        setups, _ = workers.all("setup", [
+            dict(n_terms=nt, n_modes=N_MODES, n_static=N_STATIC, n_designs=nd, seed=100 + i, batches=half,
+                 names=("forward", "bound"), grad_batches=[b // WORKERS for b in cfg["two_proc_grad_batches"]])
+            for i in range(WORKERS)
+        ])
+        res["worker_compile_s"] = setups[0]["compile_s"]
+        for B in cfg["two_proc_batches"]:
+            row = {}
+            names = ("forward", "bound") + (("grad",) if B in cfg["two_proc_grad_batches"] else ())
+            for name in names:
+                r = max(3, reps - 2) if B >= 8192 else reps
+                _, wall = workers.all("run", [dict(batch=B // WORKERS, name=name, reps=r)] * WORKERS)
+                row[f"{name}_designs_per_s"] = B * r / wall
+            row["forward_over_bound"] = row["forward_designs_per_s"] / row["bound_designs_per_s"]
+            if "grad_designs_per_s" in row:
+                row["grad_over_forward"] = row["forward_designs_per_s"] / row["grad_designs_per_s"]
+            if B in single:
+                row["forward_speedup_vs_single"] = row["forward_designs_per_s"] / single[B]["forward_designs_per_s"]
+                if "grad_designs_per_s" in row and "grad_designs_per_s" in single[B]:
+                    row["grad_speedup_vs_single"] = row["grad_designs_per_s"] / single[B]["grad_designs_per_s"]
+            two[B] = row
+            log(f"  batch {B}: " + ", ".join(f"{k} {v:.0f}" for k, v in row.items() if k.endswith("per_s")))
+        res["two_process"] = two
+        if not cfg["quick"]:  # --quick reuses these workers and their compiled function for the sweep
+            workers.close()
+
+        # 6. the chunked sweep, split over two fresh workers (their peak RSS is the sweep's alone)
+        log(f"== sweep of {cfg['sweep_n']} designs")
+        chunk = cfg["sweep_chunk"] if not cfg["quick"] else max(half)
+        if not cfg["quick"]:
+            workers = Workers(WORKERS, timeout=900)
+            workers.all("setup", [
+                dict(n_terms=nt, n_modes=N_MODES, n_static=N_STATIC, n_designs=chunk, seed=7 + i,
+                     batches=(chunk,), names=("forward",), grad_batches=()) for i in range(WORKERS)
+            ])
+        per = cfg["sweep_n"] // WORKERS
+        sweeps, wall = workers.all("sweep", [dict(n=per, chunk=chunk, seed=1 + i) for i in range(WORKERS)])
+        res["sweep"] = dict(
+            n=per * WORKERS, chunk=chunk, wall_s=wall, designs_per_s=per * WORKERS / wall,
+            worker_peak_rss_mib=[s["peak_rss_mib"] for s in sweeps],
+            workers_total_peak_rss_mib=float(sum(s["peak_rss_mib"] for s in sweeps)),
+            finite=int(sum(s["finite"] for s in sweeps)), compiled_versions=[s["cache_size"] for s in sweeps],
+            xi1_range=[min(s["xi1_range"][0] for s in sweeps), max(s["xi1_range"][1] for s in sweeps)],
+        )
+        log(f"  {res['sweep']['designs_per_s']:.0f} designs/s, worker peak RSS {res['sweep']['worker_peak_rss_mib']} MiB")
+    finally:
+        workers.close()
+    res["runner_peak_rss_mib"] = peak_rss_mib()
+
+    # headline numbers: the largest batch ≥ 1024 (or the largest batch in quick mode)
+    Bh = 1024 if 1024 in single else max(single)
+    h = single[Bh]
+    res.update(
+        batch=Bh,
+        forward_designs_per_s=h["forward_designs_per_s"],
+        bound_designs_per_s=h["bound_designs_per_s"],
+        full_designs_per_s=single[cfg["full_batch"]].get("full_designs_per_s"),
+        grad_over_forward=h.get("grad_over_forward"),
+        compile_s=max(v for k, v in compile_s.items() if k.endswith(f"@{Bh}")),
+        compile_s_forward=compile_s.get(f"forward@{Bh}"), compile_s_grad=compile_s.get(f"grad@{Bh}"),
+        forward_over_baseline=h["forward_designs_per_s"] / res["baseline_designs_per_s"],
+        forward_over_bound=h["forward_over_bound"],
+        elapsed_s=time.perf_counter() - t_start,
+    )
+    res["machine"]["load_average_end"] = list(os.getloadavg())
+    return res
+
+
+# --- report ---------------------------------------------------------------------------------------------
+
+
+def _f(v, fmt="{:,.0f}"):
+    return "–" if v is None else fmt.format(v)
+
+
+def report_markdown(r: dict) -> str:
+    m = r["machine"]
+    nt, Bh = r["n_terms"], r["batch"]
+    s, two = r["single"], r.get("two_process", {})
+    L = []
+    L.append("# jaxbeam benchmarks\n")
+    L.append("Regenerated by `python -m benchmarks` (do not edit by hand). Closed-loop damping of random "
+             "diamond-wing designs (ply angle, K_v, width, depth, span, wall thickness; two 1 mm PZT-4 "
+             "layers; see `benchmarks/__init__.py`), float64.\n")
+    L.append("## Machine\n")
+    L.append(f"- CPU: {m['cpu']}, {m['cores']} cores; {m['platform']}")
+    L.append(f"- Python {m['python']}, jax {m['jax']}, numpy {m['numpy']}, scipy {m['scipy']}; PJRT_NPROC={m['pjrt_nproc']}")
+    L.append(f"- load average at start {m['load_average'][0]:.1f}, at end {m['load_average_end'][0]:.1f} "
+             "(a shared machine: other jobs ran concurrently; timings are medians of interleaved repeats, "
+             "compare ratios within this run)")
+    L.append(f"- total run time {r['elapsed_s']:.0f} s\n")
+    L.append(f"## Headline (batch {Bh}, n_terms = {nt}: N = {4 * nt} dofs, full closed loop {8 * nt} states, "
+             f"reduced {r['reduced_states']} states)\n")
+    L.append("| quantity | value |\n|---|---|")
+    L.append(f"| baseline (numpy/scipy loop, 1 process) | {_f(r['baseline_designs_per_s'])} designs/s |")
+    L.append(f"| jaxbeam full 2N-state `eigvals`, jit+vmap, 1 process | {_f(r['full_designs_per_s'])} designs/s |")
+    L.append(f"| jaxbeam forward (reduced), 1 process | {_f(r['forward_designs_per_s'])} designs/s |")
+    L.append(f"| bound (`eigh` of the N×N problem alone), 1 process | {_f(r['bound_designs_per_s'])} designs/s |")
+    L.append(f"| forward / baseline | {r['forward_over_baseline']:.1f}× |")
+    L.append(f"| forward / bound | {100 * r['forward_over_bound']:.0f} % |")
+    L.append(f"| gradient / forward (time) | {_f(r['grad_over_forward'], '{:.2f}')}× |")
+    L.append(f"| max compile time of one function at this batch | {r['compile_s']:.1f} s |")
+    L.append(f"| recompiled for a new batch of the same size | {'yes' if r['recompiled_for_new_batch'] else 'no'} |")
+    L.append(f"| reduced vs full, max abs error of ξ1…ξ3 ({r['reduced_vs_full_designs']} designs) | {r['reduced_vs_full_max_abs']:.1e} |")
+    L.append(f"| numpy baseline vs jaxbeam full, max abs ξ difference | {r['baseline_vs_jaxbeam_max_abs']:.1e} |")
+    sw = r.get("sweep")
+    if sw:
+        L.append(f"| {sw['n']:,}-design chunked sweep (2 {'fresh ' if not r['config']['quick'] else ''}workers, chunk {sw['chunk']}) | {sw['wall_s']:.0f} s, "
+                 f"{_f(sw['designs_per_s'])} designs/s |")
+        L.append(f"| sweep peak RSS per worker / both workers | {', '.join(f'{v:.0f}' for v in sw['worker_peak_rss_mib'])}"
+                 f" / {sw['workers_total_peak_rss_mib']:.0f} MiB |")
+    L.append("")
+    L.append("## Batch size, single process and two worker processes (designs/s)\n")
+    L.append("| batch | forward 1p | bound 1p | fwd/bound 1p | grad 1p | grad/fwd 1p | full 1p | forward 2p | bound 2p | fwd/bound 2p | grad 2p | grad/fwd 2p | 2p/1p fwd |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for B, row in s.items():
+        t = two.get(B, {})
+        L.append(f"| {B} | {_f(row['forward_designs_per_s'])} | {_f(row['bound_designs_per_s'])} | "
+                 f"{100 * row['forward_over_bound']:.0f} % | {_f(row.get('grad_designs_per_s'))} | "
+                 f"{_f(row.get('grad_over_forward'), '{:.2f}')} | {_f(row.get('full_designs_per_s'))} | "
+                 f"{_f(t.get('forward_designs_per_s'))} | {_f(t.get('bound_designs_per_s'))} | "
+                 f"{_f(t.get('forward_over_bound') and 100 * t['forward_over_bound'], '{:.0f} %')} | "
+                 f"{_f(t.get('grad_designs_per_s'))} | {_f(t.get('grad_over_forward'), '{:.2f}')} | "
+                 f"{_f(t.get('forward_speedup_vs_single'), '{:.2f}×')} |")
+    L.append("\n1p: one process (in-process, `PJRT_NPROC=1`: one core). 2p: two `python -m benchmarks --worker` "
+             "processes with `PJRT_NPROC=1`, `OPENBLAS_NUM_THREADS=1`, half the batch each, started together "
+             "(throughput = designs / wall time of both). The baseline is always the single-process numpy loop; "
+             "the bound runs on the same cores as the forward path it is compared with.\n")
+    L.append(f"## Scaling with n_terms (batch {r['config']['scan_batch']}, single process)\n")
+    L.append("| n_terms | dofs | forward/s | bound/s | fwd/bound | forward compile s | max \\|Δξ1..3\\| vs n_terms="
+             f"{r['config']['scan'][-1]} |")
+    L.append("|---|---|---|---|---|---|---|")
+    for row in r["scan"]:
+        L.append(f"| {row['n_terms']} | {row['n_dofs']} | {_f(row['forward_designs_per_s'])} | "
+                 f"{_f(row['bound_designs_per_s'])} | {100 * row['forward_over_bound']:.0f} % | "
+                 f"{row['forward_compile_s']:.1f} | {row['max_abs_change_vs_last']:.1e} |")
+    L.append(f"\nConverged n_terms = {nt}: the smallest whose first three damping factors are within "
+             f"{r['converged_tol']:g} of the last column of the scan (full solution).\n")
+    L.append("## Compile times (s, first call minus a steady-state call)\n")
+    L.append("| function@batch | s |\n|---|---|")
+    for k, v in r["compile_s_all"].items():
+        L.append(f"| {k} | {v:.1f} |")
+    if "worker_compile_s" in r:
+        L.append("\nIn each worker (first call, including one run): " + ", ".join(
+            f"{k} {v:.1f}" for k, v in r["worker_compile_s"].items()))
+    L.append("")
+    p = r["profile"] or dict(batch=0, forward_s=float("nan"), assembly_s=float("nan"), eigh_s=float("nan"),
+                              cholesky_inverse_and_projections_s=float("nan"), reduced_eigvals_and_rest_s=float("nan"))
+    L.append(f"## Where the forward time goes (batch {p['batch']}, single process)\n")
+    tot = p["forward_s"]
+    L.append("| part | s | share |\n|---|---|---|")
+    for k, label in (("assembly_s", "design → laminate → a_ij, b_i, C11/C22 → M, K (GEMM assembly)"),
+                     ("cholesky_inverse_and_projections_s", "L⁻¹ (block Cholesky inverse), L⁻¹ M L⁻ᵀ, ΦᵀF"),
+                     ("eigh_s", "`eigh` of the N×N standard form (= the bound)"),
+                     ("reduced_eigvals_and_rest_s", "static correction, (2m+4p)-state `eigvals`, selection")):
+        L.append(f"| {label} | {p[k]:.3f} | {100 * p[k] / tot:.0f} % |")
+    L.append(f"| forward total | {tot:.3f} | |\n")
+    L.append("## Reduced solver accuracy\n")
+    L.append(f"m = {r['n_modes']} retained modes + p = {r['n_static']} static-correction orders "
+             f"({r['reduced_states']} states instead of {8 * nt}). Max abs error of the first three damping "
+             f"factors against the full 2N-state solution: {r['reduced_vs_full_max_abs']:.1e} over "
+             f"{r['reduced_vs_full_designs']} random designs (K_v up to 0.5 s). Nominal diamond (exact double "
+             "frequencies), K_v = " + ", ".join(f"{k:g}" for k in r["diamond_kv"]) + " s: "
+             + ", ".join(f"{e:.1e}" for e in r["diamond_reduced_vs_full_max_abs"])
+             + f"; gradients finite there: {r['diamond_gradient_finite']}.\n")
+    return "\n".join(L) + "\n"
+
+
+def summary(r: dict) -> dict:
+    keys = ("baseline_designs_per_s", "forward_designs_per_s", "bound_designs_per_s", "full_designs_per_s",
+            "grad_over_forward", "compile_s", "n_terms", "batch", "forward_over_baseline", "forward_over_bound",
+            "reduced_vs_full_max_abs", "baseline_vs_jaxbeam_max_abs", "recompiled_for_new_batch", "n_modes",
+            "n_static", "elapsed_s")
+    out = {k: r.get(k) for k in keys}
+    out["single"] = {str(k): v for k, v in r["single"].items()}
+    out["two_process"] = {str(k): v for k, v in r.get("two_process", {}).items()}
+    out["sweep"] = r.get("sweep")
+    out["scan"] = r["scan"]
+    out["profile"] = r["profile"]
+    out["compile_s_all"] = r["compile_s_all"]
+    out["machine"] = r["machine"]
+    out["quick"] = r["config"]["quick"]
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes (a smoke run, ~1 min)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    ap.add_argument("--results", default=None,
+                    help="where to write the Markdown report (default: benchmarks/RESULTS.md in full mode, "
+                    "nowhere with --quick)")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        worker_main()
+        return 0
+    cfg = QUICK if args.quick else FULL
+    r = run(cfg)
+    md = report_markdown(r)
+    path = args.results or (None if args.quick else os.path.join(HERE, "RESULTS.md"))
+    if path:
+        with open(path, "w") as fh:
+            fh.write(md)
+        log(f"wrote {path}")
+    if args.json:
+        print(json.dumps(summary(r), default=float))
+    else:
+        log(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

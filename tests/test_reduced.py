@@ -1,0 +1,118 @@
+"""The reduced closed-loop solver (jaxbeam.reduced) against the full 2N-state solution.
+
+Pipelines with eigh → state matrix → eigvals can hit the 2-core LAPACK deadlock without PJRT_NPROC=1
+(SPEC.md §8); conftest imports jaxbeam first, which sets it.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from jax.test_util import check_grads
+
+import jaxbeam  # noqa: F401  (first)
+from jaxbeam.closed_loop import adaptive_system, closed_loop, gains
+from jaxbeam.piezo import piezo_layer, piezo_layout
+from jaxbeam.reduced import (
+    cholesky_inverse,
+    fast_adaptive_system,
+    reduced_closed_loop,
+    reduced_closed_loop_of_system,
+)
+
+N_TERMS = 8
+LAYOUT = piezo_layout([piezo_layer("flap", 1e-3, "PZT-4"), piezo_layer("chord", 1e-3, "PZT-4")])
+
+
+@pytest.fixture(scope="module")
+def designs():
+    """(name, beam, gains): the diamond (exact double frequencies), the box, rotated ply angles, and gains
+    from weak to 5× the first mode's optimum (K_v ≈ 0.1 s), with proportional gain too."""
+    d30 = jaxbeam.diamond_wing(30.0)
+    return [
+        ("diamond 30 kv=0.05", d30, gains(0.0, 0.05)),
+        ("diamond 30 kv=0.5", d30, gains(0.0, 0.5)),
+        ("diamond 0 kp=0.5 kv=0.1", jaxbeam.diamond_wing(0.0), gains(0.5, 0.1)),
+        ("diamond 45 kp=-0.3 kv=0.02", jaxbeam.diamond_wing(45.0), gains(-0.3, 0.02)),
+        ("diamond 15 per-channel", jaxbeam.diamond_wing(15.0), gains([0.2, 0.0], [0.3, 0.08])),
+        ("box 20 kv=0.01", jaxbeam.box_beam_table_3_1(20.0), gains(0.0, 0.01)),
+    ]
+
+
+def _layout(beam):
+    """1 mm layers on the diamond; 0.2 mm on the thin (1.016 mm) box."""
+    t = 1e-3 if float(beam.length) > 1.0 else 0.2e-3
+    return piezo_layout([piezo_layer("flap", t, "PZT-4"), piezo_layer("chord", t, "PZT-4")])
+
+
+def test_matches_full_solution(designs):
+    for name, beam, g in designs:
+        lay = _layout(beam)
+        full = closed_loop(beam, lay, g, n_terms=N_TERMS, n_modes=3)
+        red = reduced_closed_loop(beam, lay, g, n_terms=N_TERMS, n_modes=8, n_keep=3, n_static=2)
+        np.testing.assert_allclose(red.damping, full.damping, rtol=0, atol=1e-6, err_msg=name)
+        np.testing.assert_allclose(red.damped_frequencies, full.damped_frequencies, rtol=1e-6, err_msg=name)
+
+
+def test_more_static_orders_are_more_accurate():
+    beam, g = jaxbeam.diamond_wing(30.0), gains(0.0, 0.2)
+    full = np.asarray(closed_loop(beam, LAYOUT, g, n_terms=N_TERMS, n_modes=3).damping)
+    err = [
+        np.abs(np.asarray(reduced_closed_loop(beam, LAYOUT, g, n_terms=N_TERMS, n_modes=6, n_keep=3, n_static=p).damping) - full).max()
+        for p in (1, 2)
+    ]
+    assert err[1] < err[0] / 10
+
+
+def test_fast_system_equals_adaptive_system():
+    beam = jaxbeam.diamond_wing(40.0)
+    a = jax.jit(lambda b: adaptive_system(b, LAYOUT, n_terms=N_TERMS))(beam)
+    f = jax.jit(lambda b: fast_adaptive_system(b, LAYOUT, n_terms=N_TERMS))(beam)
+    for x, y in ((a.M, f.M), (a.K, f.K), (a.c, f.c), (a.F, f.F)):
+        np.testing.assert_allclose(y, x, rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(x))))
+
+
+def test_cholesky_inverse_and_its_derivative():
+    rng = np.random.default_rng(0)
+    for n in (3, 16, 17, 40):
+        A = rng.standard_normal((n, n))
+        K = A @ A.T + 0.1 * np.eye(n)
+        Li = np.asarray(cholesky_inverse(jnp.asarray(K)))
+        np.testing.assert_allclose(Li, np.linalg.inv(np.linalg.cholesky(K)), rtol=0, atol=1e-10 * np.abs(Li).max())
+    K = jnp.asarray(rng.standard_normal((20, 20)))
+    K = K @ K.T + 20 * jnp.eye(20)
+    check_grads(cholesky_inverse, (K,), order=1, modes=("fwd", "rev"))
+
+
+def _objective(n_terms=6):
+    """Sum of the first two damping factors (symmetric in a degenerate pair) of the diamond vs ply angle and K_v."""
+
+    def f(p):
+        beam = jaxbeam.diamond_wing(p[0])
+        sys = adaptive_system(beam, LAYOUT, n_terms=n_terms)
+        g = gains(0.0, 0.0).replace(kv=jnp.stack([p[1], p[1]]))
+        return jnp.sum(reduced_closed_loop_of_system(sys, g, n_modes=8, n_keep=2, n_static=2).damping)
+
+    return jax.jit(f), jax.jit(jax.grad(f))
+
+
+def test_gradient_matches_finite_differences_and_is_finite_at_the_diamond():
+    f, df = _objective()
+    p = jnp.array([30.0, 0.05])  # the diamond: exact double frequencies at every angle
+    g = np.asarray(df(p))
+    assert np.all(np.isfinite(g))
+    for i, h in ((0, 1e-3), (1, 1e-6)):
+        e = np.zeros(2)
+        e[i] = h
+        fd = (float(f(p + e)) - float(f(p - e))) / (2 * h)
+        assert abs(g[i] - fd) <= 1e-5 * max(abs(fd), 1e-3), (i, g[i], fd)
+
+
+def test_bad_sizes_raise():
+    beam, g = jaxbeam.diamond_wing(30.0), gains(0.0, 0.05)
+    with pytest.raises(ValueError, match="n_keep=9 returned modes exceeds"):
+        reduced_closed_loop(beam, LAYOUT, g, n_terms=N_TERMS, n_modes=8, n_keep=9)
+    with pytest.raises(ValueError, match="truncated modes"):
+        reduced_closed_loop(beam, LAYOUT, g, n_terms=4, n_modes=14, n_keep=3, n_static=2)
+    with pytest.raises(ValueError, match="n_static"):
+        reduced_closed_loop(beam, LAYOUT, g, n_terms=N_TERMS, n_static=0)
