@@ -121,6 +121,17 @@ def _lqr_gain_tuple(sys, weights, structure, n_modes=2):
     return (r.gain[:, :N], r.gain[:, N:], structure.inputs)
 
 
+def _system_and_lqr_gain(beam, layout, law, weights, n_terms, model):
+    """Validated adaptive system and, for ``law == "lqr"``, its optimal gain (else ``None``)."""
+    check_design(beam, layout, n_terms, model)
+    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model)
+    lg = None
+    if law == "lqr":
+        weights = lqr_weights() if weights is None else weights
+        lg = _lqr_gain_tuple(sys, weights, controllable_structure(sys))
+    return sys, lg
+
+
 def impulse_response(
     beam,
     layout,
@@ -151,12 +162,7 @@ def impulse_response(
     tip_force_vector(model, 1, direction)
     g = gains() if g is None else g
     check_gains(g)
-    check_design(beam, layout, n_terms, model)
-    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model)
-    lg = None
-    if law == "lqr":
-        weights = lqr_weights() if weights is None else weights
-        lg = _lqr_gain_tuple(sys, weights, controllable_structure(sys))
+    sys, lg = _system_and_lqr_gain(beam, layout, law, weights, n_terms, model)
     return _response(sys, g, lg, t, law, direction, model, n_terms)
 
 
@@ -168,12 +174,7 @@ def impulse_response_expm(
     from scipy.linalg import expm
 
     g = gains() if g is None else g
-    check_design(beam, layout, n_terms, model)
-    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model)
-    lg = None
-    if law == "lqr":
-        weights = lqr_weights() if weights is None else weights
-        lg = _lqr_gain_tuple(sys, weights, controllable_structure(sys))
+    sys, lg = _system_and_lqr_gain(beam, layout, law, weights, n_terms, model)
     Om, Phi, A, Khat = _closed_loop_balanced(sys, law, g, lg)
     A = np.asarray(A)
     N = Om.shape[0]
