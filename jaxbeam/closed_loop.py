@@ -47,8 +47,7 @@ import numpy as np
 from ._validation import require_finite, require_int_at_least, require_nonnegative
 from .beam import Beam, check_beam
 from .eigen import generalized_eigh
-from .galerkin import get_model
-from .modes import matrices
+from .galerkin import assemble, get_model
 from .piezo import (
     CHANNELS,
     ChannelCoefficients,
@@ -58,6 +57,7 @@ from .piezo import (
     check_layout,
     tip_rotation_vectors,
 )
+from .section import section_properties
 
 # --- gains ---------------------------------------------------------------------------------------------
 
@@ -137,9 +137,10 @@ def adaptive_system(
     """M, K of the beam with its piezo plies, F and C11, C22 (jit-able; validate first with
     :func:`check_design`)."""
     ab = adaptive_beam(beam, layout)
-    M, K = matrices(ab, n_terms=n_terms, model=model, n_gauss=n_gauss)
+    sec = section_properties(ab.points, ab.walls, n_gauss=n_gauss)  # once, for M, K and the channels
+    M, K = assemble(sec.a, sec.mu, ab.length, model, n_terms)
     F = tip_rotation_vectors(model, n_terms, beam.length)
-    cc = channel_coefficients(beam, layout, n_gauss=n_gauss)
+    cc = channel_coefficients(beam, layout, n_gauss=n_gauss, section=sec)
     return AdaptiveSystem(M=M, K=K, F=F, c=cc.c, coefficients=cc, length=beam.length)
 
 

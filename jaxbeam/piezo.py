@@ -74,9 +74,9 @@ import numpy as np
 from ._validation import concrete, require_finite, require_positive
 from .beam import Beam
 from .galerkin import TX, TY, basis_values, get_model
-from .laminate import Laminate, laminate_stiffness, ply_interfaces
+from .laminate import Laminate, ply_interfaces
 from .materials import Orthotropic, check_admissible, orthotropic
-from .section import section_properties
+from .section import SectionProperties, section_properties, wall_stiffness
 
 #: channel names, in the order of every per-channel array (gains, C11/C22, columns of F)
 CHANNELS = ("flap", "chord")
@@ -443,20 +443,24 @@ def _signed_linear_integral(c0, c1, f0, f1, ell):
     return jnp.where(crosses, split, whole)
 
 
-def channel_coefficients(beam: Beam, layout: PiezoLayout, *, n_gauss: int = 3) -> ChannelCoefficients:
+def channel_coefficients(
+    beam: Beam, layout: PiezoLayout, *, n_gauss: int = 3, section: SectionProperties | None = None
+) -> ChannelCoefficients:
     """C11, C22 and the actuator/sensor coefficients of a layout on a (host) beam.
 
     Coordinates are measured from the pole of the adaptive section (host + piezo plies). Differentiable in
-    every leaf of the beam and layout (thicknesses, ply angles, materials, points).
+    every leaf of the beam and layout (thicknesses, ply angles, materials, points). ``section``: the adaptive
+    beam's :class:`~jaxbeam.section.SectionProperties` when the caller has it already (saves a second trace).
     """
     walls, index = adaptive_walls(beam, layout)
-    sec = section_properties(beam.points, walls, n_gauss=n_gauss)
+    sec = section_properties(beam.points, walls, n_gauss=n_gauss) if section is None else section
     P0 = sec.points
     P1 = jnp.roll(P0, -1, axis=0)
     d = P1 - P0
     ell = jnp.sqrt(jnp.sum(d * d, axis=1))
     cx, cy = d[:, 0] / ell, d[:, 1] / ell
     L = beam.length
+    ls_all = wall_stiffness(walls, len(walls))  # every wall's A, B once (batched), shared by both channels
     c, cm, cs, ha, present = [], [], [], [], []
     for ch in CHANNELS:
         lay = layout.layer(ch)
@@ -469,9 +473,9 @@ def channel_coefficients(beam: Beam, layout: PiezoLayout, *, n_gauss: int = 3) -
         for w in range(len(walls)):
             if not _covers(lay, w):
                 continue
-            ls = laminate_stiffness(walls[w])
-            hoop = ls.A[0, 1] / ls.A[0, 0]  # A12/A11
-            b12 = ls.B[0, 1] / ls.A[0, 0]  # B12/A11
+            A_w, B_w = ls_all.A[w], ls_all.B[w]
+            hoop = A_w[0, 1] / A_w[0, 0]  # A12/A11
+            b12 = B_w[0, 1] / A_w[0, 0]  # B12/A11
             n = ply_interfaces(walls[w])
             i = index[w][ch]
             n_lo, n_hi = n[i], n[i + 1]

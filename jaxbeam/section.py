@@ -227,6 +227,13 @@ def wall_stiffness(walls, n_walls: int) -> LaminateStiffness:
     if isinstance(walls, Laminate):
         ls = laminate_stiffness(walls)
         return jax.tree.map(lambda v: jnp.broadcast_to(v, (n_walls,) + v.shape), ls)
+    walls = tuple(walls)
+    if all(jax.tree.structure(w) == jax.tree.structure(walls[0]) for w in walls) and all(
+        jnp.shape(w.angles) == jnp.shape(walls[0].angles) for w in walls
+    ):
+        # same ply count everywhere: one batched evaluation instead of one traced copy per wall
+        stacked = jax.tree.map(lambda *v: jnp.stack([jnp.asarray(x) for x in v]), *walls)
+        return laminate_stiffness(stacked)
     per_wall = [laminate_stiffness(w) for w in walls]
     return jax.tree.map(lambda *v: jnp.stack(v), *per_wall)
 
