@@ -244,17 +244,21 @@ class ClosedLoop:
         return self.max_real_part <= 1e-9 * scale
 
 
-def closed_loop_of_system(sys: AdaptiveSystem, g: Gains, n_modes: int = 6) -> ClosedLoop:
-    """Closed-loop eigen-analysis of an assembled :class:`AdaptiveSystem` (jit/vmap/grad-able)."""
-    A = modal_state_matrix(sys, g)
+def eigen_summary(A: jax.Array, n_modes: int) -> dict[str, jax.Array]:
+    """Eigenvalues of a closed-loop state matrix and the first ``n_modes`` selected by key
+    (:func:`select_modes`), their damping factors (eq 4.45), damped frequencies and the max real part."""
     lam_all = jnp.linalg.eigvals(A)
     lam, osc = select_modes(lam_all, n_modes)
-    w_open = jnp.sqrt(generalized_eigh(sys.K, sys.M)[0])
-    return ClosedLoop(
+    return dict(
         eigenvalues=lam, oscillatory=osc, damping=damping_factor(lam), damped_frequencies=jnp.imag(lam),
-        all_eigenvalues=lam_all, max_real_part=jnp.max(jnp.real(lam_all)), c=sys.c,
-        open_loop_frequencies=w_open,
+        all_eigenvalues=lam_all, max_real_part=jnp.max(jnp.real(lam_all)),
     )
+
+
+def closed_loop_of_system(sys: AdaptiveSystem, g: Gains, n_modes: int = 6) -> ClosedLoop:
+    """Closed-loop eigen-analysis of an assembled :class:`AdaptiveSystem` (jit/vmap/grad-able)."""
+    w_open = jnp.sqrt(generalized_eigh(sys.K, sys.M)[0])
+    return ClosedLoop(**eigen_summary(modal_state_matrix(sys, g), n_modes), c=sys.c, open_loop_frequencies=w_open)
 
 
 @partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_gauss"))

@@ -12,6 +12,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+def _finish(fig, path, title: str = "") -> None:
+    """Optional title, tight layout, save at 120 dpi, close."""
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
 def gain_sweep_figure(sweeps: Mapping[float, object], path, *, title: str = "", n_modes: int = 1):
     """Damped frequencies (rad/s) and damping factors of the first tracked modes against the gain, one
     curve per ply angle. ``sweeps`` maps ply angle (deg) → :class:`~jaxbeam.closed_loop.SweepResult`."""
@@ -32,11 +40,7 @@ def gain_sweep_figure(sweeps: Mapping[float, object], path, *, title: str = "", 
     ax_w.set_ylabel("damped frequency ω_d (rad/s)")
     ax_x.set_ylabel("damping factor ξ (–)")
     ax_x.legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(fig, path, title)
 
 
 def response_figure(t, histories: Mapping[str, tuple[Sequence[float], Sequence[float]]], path, *, title=""):
@@ -52,11 +56,7 @@ def response_figure(t, histories: Mapping[str, tuple[Sequence[float], Sequence[f
     for ax in (ax_d, ax_r):
         ax.grid(True, alpha=0.3)
     ax_d.legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(fig, path, title)
 
 
 __all__ = ["gain_sweep_figure", "response_figure"]

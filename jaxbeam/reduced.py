@@ -66,7 +66,7 @@ import jax.numpy as jnp
 
 from ._validation import require_int_at_least
 from .beam import Beam
-from .closed_loop import AdaptiveSystem, Gains, adaptive_system, check_design, check_gains, damping_factor, select_modes
+from .closed_loop import AdaptiveSystem, Gains, adaptive_system, check_design, check_gains, eigen_summary
 from .eigen import eigh_safe
 from .galerkin import _operators, get_model
 from .piezo import PiezoLayout, adaptive_beam, channel_coefficients, tip_rotation_vectors
@@ -292,12 +292,7 @@ def reduced_closed_loop_of_system(
     """Reduced closed-loop eigen-analysis of an assembled system (jit/vmap/grad-able)."""
     _check_sizes(sys.M.shape[-1], n_modes, n_keep, n_static)
     A = reduced_state_matrix(sys, g, n_modes, n_static)
-    lam_all = jnp.linalg.eigvals(A)
-    lam, osc = select_modes(lam_all, n_keep)
-    return ReducedClosedLoop(
-        eigenvalues=lam, oscillatory=osc, damping=damping_factor(lam), damped_frequencies=jnp.imag(lam),
-        all_eigenvalues=lam_all, max_real_part=jnp.max(jnp.real(lam_all)), c=sys.c, n_modes=n_modes,
-    )
+    return ReducedClosedLoop(**eigen_summary(A, n_keep), c=sys.c, n_modes=n_modes)
 
 
 @partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_keep", "n_static", "n_gauss"))

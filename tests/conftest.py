@@ -13,3 +13,17 @@ import pytest
 def aluminium():
     """An isotropic material (SI): E = 70 GPa, ν = 0.3, ρ = 2700 kg/m³."""
     return jaxbeam.isotropic(E=70e9, nu=0.3, rho=2700.0)
+
+
+#: Galerkin terms per field of the shared adaptive (piezo) designs
+PIEZO_N_TERMS = 6
+
+
+@pytest.fixture(scope="session")
+def diamond_adaptive():
+    """(beam, default piezo layout, adaptive system at ``PIEZO_N_TERMS``) of the diamond wing at 30°."""
+    from jaxbeam import closed_loop, piezo
+
+    b = jaxbeam.diamond_wing(30.0)
+    lay = piezo.default_layout("diamond-wing")
+    return b, lay, closed_loop.adaptive_system(b, lay, n_terms=PIEZO_N_TERMS)

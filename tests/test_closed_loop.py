@@ -10,14 +10,12 @@ from jaxbeam import closed_loop as cl
 from jaxbeam import piezo as pz
 
 pytestmark = pytest.mark.timeout(300)
-NT = 6
+NT = 6  # = conftest.PIEZO_N_TERMS (the shared diamond_adaptive fixture)
 
 
 @pytest.fixture(scope="module")
-def diamond():
-    b = jb.diamond_wing(30.0)
-    lay = pz.default_layout("diamond-wing")
-    return b, lay, cl.adaptive_system(b, lay, n_terms=NT)
+def diamond(diamond_adaptive):
+    return diamond_adaptive
 
 
 @pytest.fixture(scope="module")

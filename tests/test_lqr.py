@@ -13,14 +13,12 @@ from jaxbeam import lqr as lq
 from jaxbeam import piezo as pz
 
 pytestmark = pytest.mark.timeout(300)
-NT = 6
+NT = 6  # = conftest.PIEZO_N_TERMS (the shared diamond_adaptive fixture)
 
 
 @pytest.fixture(scope="module")
-def design():
-    b = jb.diamond_wing(30.0)
-    lay = pz.default_layout("diamond-wing")
-    return b, lay, cl.adaptive_system(b, lay, n_terms=NT)
+def design(diamond_adaptive):
+    return diamond_adaptive
 
 
 def test_riccati_matches_scipy_and_is_stable(design):
