@@ -13,7 +13,7 @@ doubles as a cross-check (the runner asserts agreement with jaxbeam's damping to
   spanning the same ξ¹ … ξⁿ, so the eigenvalues agree to rounding;
 * C11, C22 of eqs 4.1–4.3, 4.26–4.29 (SPEC.md §5), K_c = C11 F_x F_xᵀ + C22 F_y F_yᵀ;
 * the closed loop in the physical state x = (q, q̇) of eq 4.38, A = [[0, I], [−M⁻¹K̂, −M⁻¹K_vK_c]],
-  ``scipy.linalg.eig``, oscillatory eigenvalues by ascending ω_d, ξ = −Re λ/|λ| (eq 4.45).
+  ``scipy.linalg.eig``, oscillatory eigenvalues by ascending |λ|, ξ = −Re λ/|λ| (eq 4.45).
 
 Designs are the benchmark's family: a diamond (rhombus) mid-line of width × depth, [θ]6 graphite-epoxy
 (Table 3.1 constants) CUS walls of total thickness h, two full-span outer PZT-4 layers (flap, then
@@ -232,7 +232,7 @@ def closed_loop_damping(x, *, n_terms: int, n_keep: int = 3, h_pzt: float = 1e-3
     As = np.block([[np.zeros((N, N)), np.eye(N)], [-Minv @ (K + kp * Kctl), -Minv @ (kv * Kctl)]])
     lam = scipy.linalg.eig(As, right=False)
     osc = lam[lam.imag > 0]
-    osc = osc[np.argsort(osc.imag)][:n_keep]
+    osc = osc[np.argsort(np.abs(osc))][:n_keep]
     return -osc.real / np.abs(osc), osc.imag
 
 

@@ -28,7 +28,9 @@ exact derivatives.
 
 JAX cannot differentiate ``jnp.linalg.eig``; ``jnp.linalg.eigvals`` is differentiable (SPEC.md §8) and
 returns LAPACK order, so modes are selected by a key: oscillatory eigenvalues (im > 0) sorted by their
-imaginary part, then any real (overdamped or divergent) eigenvalues by |λ|. A single eigenvalue of a
+natural frequency |λ|, then any real (overdamped or divergent) eigenvalues by |λ|. (Not by the damped
+frequency Im λ: a high mode driven close to critical damping by the tip damper, e.g. λ ≈ −7e4 + 1.2e3 i on
+a short stiff diamond, has a small Im λ and would be ranked among the fundamental modes.) A single eigenvalue of a
 degenerate pair is not differentiable: use symmetric functions of the pair (sum) in objectives there.
 
 Mode tracking along a gain sweep (:func:`gain_sweep`) matches eigenvectors of consecutive gains by their
@@ -179,17 +181,23 @@ def physical_state_matrix(sys: AdaptiveSystem, g: Gains) -> jax.Array:
     return jnp.block([[jnp.zeros((N, N)), jnp.eye(N)], [-Minv @ Kh, -Minv @ Dm]])
 
 
-def select_modes(lam: jax.Array, n_modes: int) -> tuple[jax.Array, jax.Array]:
+def select_modes(lam: jax.Array, n_modes: int, cutoff=None) -> tuple[jax.Array, jax.Array]:
     """The first ``n_modes`` modes of an eigenvalue set (any order): oscillatory eigenvalues (im > 0) by
-    ascending imaginary part, then real ones by ascending |λ|. Returns (λ (n_modes,), oscillatory mask).
+    ascending natural frequency |λ|, then real ones by ascending |λ|. Returns (λ (n_modes,), oscillatory
+    mask).
+
+    ``cutoff`` (rad/s, optional): eigenvalues with |λ| ≥ cutoff rank after all others (a reduced model
+    resolves only the closed-loop modes below its truncation frequency; see :mod:`jaxbeam.reduced`).
 
     Selection is by a key, never by LAPACK position; gradients flow through the gathered values.
     """
-    im, re = jnp.imag(lam), jnp.real(lam)
+    im = jnp.imag(lam)
     osc = im > 0
     real = im == 0
     group = jnp.where(osc, 0, jnp.where(real, 1, 2))  # conjugates (im < 0) last
-    secondary = jnp.where(osc, im, jnp.where(real, jnp.abs(re), 0.0))
+    if cutoff is not None:
+        group = jnp.where(jnp.abs(lam) < cutoff, group, 3)
+    secondary = jnp.where(group < 2, jnp.abs(lam), 0.0)
     idx = jnp.lexsort((secondary, group))[:n_modes]
     return lam[idx], osc[idx]
 
@@ -218,7 +226,7 @@ class ClosedLoop:
 
     Attributes:
         eigenvalues: the first ``n_modes`` modal eigenvalues λ = η + iω_d (complex, rad/s), oscillatory
-            ones (ω_d > 0) by ascending ω_d first (see :func:`select_modes`).
+            ones (ω_d > 0) by ascending natural frequency |λ| first (see :func:`select_modes`).
         oscillatory: mask, True where ω_d > 0.
         damping: damping factors ξ = −η/|λ| (eq 4.45), dimensionless.
         damped_frequencies: ω_d = Im λ, rad/s.
@@ -244,11 +252,12 @@ class ClosedLoop:
         return self.max_real_part <= 1e-9 * scale
 
 
-def eigen_summary(A: jax.Array, n_modes: int) -> dict[str, jax.Array]:
+def eigen_summary(A: jax.Array, n_modes: int, cutoff=None) -> dict[str, jax.Array]:
     """Eigenvalues of a closed-loop state matrix and the first ``n_modes`` selected by key
-    (:func:`select_modes`), their damping factors (eq 4.45), damped frequencies and the max real part."""
+    (:func:`select_modes`, with its optional ``cutoff``), their damping factors (eq 4.45), damped
+    frequencies and the max real part."""
     lam_all = jnp.linalg.eigvals(A)
-    lam, osc = select_modes(lam_all, n_modes)
+    lam, osc = select_modes(lam_all, n_modes, cutoff)
     return dict(
         eigenvalues=lam, oscillatory=osc, damping=damping_factor(lam), damped_frequencies=jnp.imag(lam),
         all_eigenvalues=lam_all, max_real_part=jnp.max(jnp.real(lam_all)),

@@ -100,6 +100,13 @@ def test_select_modes_is_order_independent():
     assert list(np.asarray(osc)) == [True, True, False, False]
     np.testing.assert_allclose(np.asarray(cl.damping_factor(a)), [2 / np.sqrt(5), 1 / np.sqrt(26), -1, 1])
     assert float(cl.damping_factor(jnp.array(0j))) == 0.0
+    # a heavily damped high mode (small Im λ, large |λ|) ranks by its natural frequency |λ|, not by Im λ
+    lam = jnp.array([-70 + 1j, -70 - 1j, -1 + 5j, -1 - 5j, -1 + 9j, -1 - 9j])
+    np.testing.assert_array_equal(np.asarray(cl.select_modes(lam, 3)[0]), [-1 + 5j, -1 + 9j, -70 + 1j])
+    # cutoff: |λ| ≥ cutoff ranks after everything else
+    sel = np.asarray(cl.select_modes(lam, 3, cutoff=9.0)[0])
+    np.testing.assert_array_equal(sel[:2], [-1 + 5j, -1 - 5j])  # the only mode below, then its conjugate
+    assert abs(sel[2]) >= 9.0
 
 
 def _design_fn(single: bool):
