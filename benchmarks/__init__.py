@@ -21,9 +21,11 @@ import jaxbeam  # noqa: F401  (float64 and PJRT_NPROC=1, before any computation)
 from jaxbeam.beam import Beam
 from jaxbeam.closed_loop import Gains, adaptive_system, closed_loop_of_system
 from jaxbeam.examples import uniform_laminate
+from jaxbeam.galerkin import mass_normal_form
 from jaxbeam.materials import GRAPHITE_EPOXY_TABLE_3_1
-from jaxbeam.piezo import piezo_layer, piezo_layout
-from jaxbeam.reduced import cholesky_inverse, fast_adaptive_system, reduced_closed_loop_of_system, undamped_modal_inputs
+from jaxbeam.piezo import adaptive_beam, channel_coefficients, piezo_layer, piezo_layout, tip_rotation_vectors
+from jaxbeam.reduced import _state_matrix, modal_inputs, reduced_closed_loop_of_modes, reduced_modes
+from jaxbeam.section import section_properties
 
 VARIABLES = ("ply_angle_deg", "kv_s", "width_m", "depth_m", "length_m", "thickness_m")
 #: sampling ranges. θ ≤ 50°: with the default sensor (eq 4.23, span strain only) C11, C22 change sign
@@ -73,15 +75,11 @@ def design(x):
     return beam, Gains(kp=jnp.zeros(2), kv=jnp.stack([kv, kv]))
 
 
-def system(x, n_terms: int):
-    beam, g = design(x)
-    return fast_adaptive_system(beam, LAYOUT, n_terms=n_terms), g
-
-
 def forward_one(x, n_terms: int, n_modes: int, n_static: int):
     """Reduced closed loop: damping factors of the N_KEEP lowest modes, (N_KEEP,)."""
-    sys, g = system(x, n_terms)
-    return reduced_closed_loop_of_system(sys, g, n_modes=n_modes, n_keep=N_KEEP, n_static=n_static).damping
+    beam, g = design(x)
+    lam, B, c = modal_inputs(beam, LAYOUT, n_terms=n_terms)
+    return reduced_closed_loop_of_modes(lam, B, c, g, n_modes=n_modes, n_keep=N_KEEP, n_static=n_static).damping
 
 
 def full_one(x, n_terms: int):
@@ -102,11 +100,27 @@ def objective_one(x, n_terms: int, n_modes: int, n_static: int):
     return smooth_min(forward_one(x, n_terms, n_modes, n_static)[:2])
 
 
+def matrices_one(x, n_terms: int):
+    """Design → the mass-normal form K̃ (:func:`jaxbeam.galerkin.mass_normal_form`), its transformed tip
+    rotation vectors and (C11, C22): everything the forward path computes before the eigensolve."""
+    beam, _ = design(x)
+    ab = adaptive_beam(beam, LAYOUT)
+    sec = section_properties(ab.points, ab.walls)
+    F = tip_rotation_vectors("shearable", n_terms, beam.length)
+    Kt, Ft = mass_normal_form(sec.a, sec.mu, ab.length, "shearable", n_terms, F)
+    return Kt, Ft, channel_coefficients(beam, LAYOUT, section=sec).c
+
+
 def standard_form_one(x, n_terms: int):
-    """The symmetric standard form A = L⁻¹ M L⁻ᵀ (K = L Lᵀ) of the undamped problem, for the bound."""
-    sys, _ = system(x, n_terms)
-    Li = cholesky_inverse(sys.K)
-    return Li @ sys.M @ Li.T
+    """The N×N symmetric matrix the forward path diagonalises (K̃), for the bound."""
+    return matrices_one(x, n_terms)[0]
+
+
+def _reduced_state_matrix(x, n_terms, n_modes, n_static):
+    beam, g = design(x)
+    lam, B, c = modal_inputs(beam, LAYOUT, n_terms=n_terms)
+    Om, Bt, _ = reduced_modes(lam, B, n_modes, n_static)
+    return _state_matrix(Om, Bt, c, g)
 
 
 @cache
@@ -118,13 +132,10 @@ def make_functions(n_terms: int, n_modes: int, n_static: int) -> dict:
         "full": jax.jit(jax.vmap(lambda x: full_one(x, n_terms))),
         "standard_form": jax.jit(jax.vmap(lambda x: standard_form_one(x, n_terms))),
         # the bound: the symmetric eigensolve alone, on precomputed standard-form matrices
-        "bound": jax.jit(jax.vmap(jnp.linalg.eigh)),
+        "bound": jax.jit(jax.vmap(lambda A: jnp.linalg.eigh(A, symmetrize_input=False))),
         # for the profile: pieces of the forward path
-        "matrices": jax.jit(jax.vmap(lambda x: system(x, n_terms)[0].K)),
-        "undamped": jax.jit(jax.vmap(lambda x: undamped_modal_inputs(*_kmf(x, n_terms)))),
+        "matrices": jax.jit(jax.vmap(lambda x: matrices_one(x, n_terms))),
+        "undamped": jax.jit(jax.vmap(lambda x: modal_inputs(design(x)[0], LAYOUT, n_terms=n_terms))),
+        "state_matrix": jax.jit(jax.vmap(lambda x: _reduced_state_matrix(x, n_terms, n_modes, n_static))),
+        "small_eigvals": jax.jit(jax.vmap(jnp.linalg.eigvals)),
     }
-
-
-def _kmf(x, n_terms):
-    sys, _ = system(x, n_terms)
-    return sys.K, sys.M, sys.F

@@ -65,8 +65,10 @@ QUICK = dict(
     full_batch=64, grad_batches=(), two_proc_batches=(64,), two_proc_grad_batches=(), sweep_n=2048,
     sweep_chunk=None, converged_tol=1e-5,
 )
-#: reduced-solver settings: retained modes m, static-correction orders p (2m + 4p states)
-N_MODES, N_STATIC = 8, 2
+#: reduced-solver settings: retained modes m, static-correction orders p (2m + 4p states). For the 3
+#: reported modes (4, 3) — 20 states — was as accurate as (8, 2) — 24 — to within 3e-8 on 6144 designs
+#: (higher static orders buy more than more modes); checked at run time below
+N_MODES, N_STATIC = 4, 3
 WORKERS = 2
 CROSSCHECK_TOL = 1e-8
 
@@ -372,8 +374,12 @@ def run(cfg: dict) -> dict:
     res["new_batch_first_call_s"] = t_new
 
     # accuracy of the reduced solver against the full solution on the benchmark designs
-    xa = jnp.asarray(X[: cfg["full_batch"]])
-    err = np.abs(np.asarray(fns["forward"](xa)) - np.asarray(fns["full"](xa)))
+    # (every design of the largest batch, evaluated in full_batch chunks: shapes compiled already)
+    nacc = (len(X) // cfg["full_batch"]) * cfg["full_batch"]
+    err = np.concatenate([
+        np.abs(np.asarray(fns["forward"](xa)) - np.asarray(fns["full"](xa)))
+        for xa in (jnp.asarray(X[i : i + cfg["full_batch"]]) for i in range(0, nacc, cfg["full_batch"]))
+    ])
     res["reduced_vs_full_max_abs"] = float(err.max())
     res["reduced_vs_full_designs"] = int(err.shape[0])
     # the nominal diamond (exact double frequencies) at gains up to 5× its optimum
@@ -398,12 +404,17 @@ def run(cfg: dict) -> dict:
     if Bp is not None:
         x = jnp.asarray(X[:Bp])
         A = fns["standard_form"](x)
+        S = fns["state_matrix"](x)
         t = interleaved({"forward": (fns["forward"], (x,)), "matrices": (fns["matrices"], (x,)),
-                         "undamped": (fns["undamped"], (x,)), "bound": (fns["bound"], (A,))}, max(2, reps - 2))
+                         "undamped": (fns["undamped"], (x,)), "state_matrix": (fns["state_matrix"], (x,)),
+                         "small_eigvals": (fns["small_eigvals"], (S,)), "bound": (fns["bound"], (A,))},
+                        max(2, reps - 2))
         res["profile"] = dict(
             batch=Bp, forward_s=t["forward"], assembly_s=t["matrices"], eigh_s=t["bound"],
-            cholesky_inverse_and_projections_s=max(0.0, t["undamped"] - t["matrices"] - t["bound"]),
-            reduced_eigvals_and_rest_s=max(0.0, t["forward"] - t["undamped"]),
+            projections_s=max(0.0, t["undamped"] - t["matrices"] - t["bound"]),
+            static_correction_s=max(0.0, t["state_matrix"] - t["undamped"]),
+            reduced_eigvals_s=t["small_eigvals"],
+            selection_s=max(0.0, t["forward"] - t["state_matrix"] - t["small_eigvals"]),
         )
 
     # 5. two worker processes
@@ -559,15 +570,18 @@ def report_markdown(r: dict) -> str:
         L.append("\nIn each worker (first call, including one run): " + ", ".join(
             f"{k} {v:.1f}" for k, v in r["worker_compile_s"].items()))
     L.append("")
-    p = r["profile"] or dict(batch=0, forward_s=float("nan"), assembly_s=float("nan"), eigh_s=float("nan"),
-                              cholesky_inverse_and_projections_s=float("nan"), reduced_eigvals_and_rest_s=float("nan"))
+    keys = ("assembly_s", "projections_s", "eigh_s", "static_correction_s", "reduced_eigvals_s", "selection_s")
+    p = r["profile"] or dict(batch=0, forward_s=float("nan"), **{k: float("nan") for k in keys})
     L.append(f"## Where the forward time goes (batch {p['batch']}, single process)\n")
     tot = p["forward_s"]
     L.append("| part | s | share |\n|---|---|---|")
-    for k, label in (("assembly_s", "design → laminate → a_ij, b_i, C11/C22 → M, K (GEMM assembly)"),
-                     ("cholesky_inverse_and_projections_s", "L⁻¹ (block Cholesky inverse), L⁻¹ M L⁻ᵀ, ΦᵀF"),
-                     ("eigh_s", "`eigh` of the N×N standard form (= the bound)"),
-                     ("reduced_eigvals_and_rest_s", "static correction, (2m+4p)-state `eigvals`, selection")):
+    for k, label in zip(keys, (
+            "design → laminate → section a_ij, μ, C11/C22 → mass-normal K̃ (one GEMM)",
+            "ΦᵀF = Yᵀ(S⁻¹F) and the rest of the undamped step",
+            "`eigh` of the N×N mass-normal form (= the bound)",
+            "static correction (2p pseudo-modes) and the reduced state matrix",
+            f"`eigvals` of the {r['reduced_states']}-state reduced matrix",
+            "mode selection, damping factors (rest)")):
         L.append(f"| {label} | {p[k]:.3f} | {100 * p[k] / tot:.0f} % |")
     L.append(f"| forward total | {tot:.3f} | |\n")
     L.append("## Reduced solver accuracy\n")

@@ -35,8 +35,11 @@ DEGENERACY_RTOL = 1e-9
 
 @jax.custom_jvp
 def eigh_safe(A: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """``jnp.linalg.eigh`` (ascending) with a derivative rule that is finite at repeated eigenvalues."""
-    w, V = jnp.linalg.eigh(A)
+    """``jnp.linalg.eigh`` (ascending) with a derivative rule that is finite at repeated eigenvalues.
+
+    A must be symmetric: only its lower triangle is read (no symmetrising pass; callers build symmetric
+    matrices), and tangents are symmetrised."""
+    w, V = jnp.linalg.eigh(A, symmetrize_input=False)
     return w, V
 
 
@@ -70,6 +73,78 @@ def generalized_eigh(K: jax.Array, M: jax.Array) -> tuple[jax.Array, jax.Array]:
     mu, Y = mu[..., ::-1], Y[..., ::-1]
     X = jsl.solve_triangular(jnp.swapaxes(Lk, -1, -2), Y, lower=False) / jnp.sqrt(mu)[..., None, :]
     return 1.0 / mu, X
+
+
+#: blocks of at most this size are factorised by a loop (one compiled body) instead of further splitting
+_BASE_BLOCK = 16
+
+
+def _cholesky_inverse_small(K: jax.Array) -> jax.Array:
+    """L⁻¹ of K = L Lᵀ for one block (n ≤ ``_BASE_BLOCK``): left-looking Cholesky by columns, then forward
+    substitution by rows, each a ``fori_loop`` of masked matrix–vector products (small compile, batched
+    under ``vmap``)."""
+    n = K.shape[-1]
+    idx = jnp.arange(n)
+
+    def column(j, L):
+        v = K[:, j] - L @ L[j, :]  # columns ≥ j of L are still zero
+        d = jnp.sqrt(v[j])
+        return L.at[:, j].set(jnp.where(idx > j, v / d, jnp.where(idx == j, d, 0.0)))
+
+    L = jax.lax.fori_loop(0, n, column, jnp.zeros_like(K))
+    eye = jnp.eye(n, dtype=K.dtype)
+
+    def row(i, X):
+        li = jnp.where(idx < i, L[i, :], 0.0)  # rows ≥ i of X are still zero
+        return X.at[i, :].set((eye[i] - li @ X) / L[i, i])
+
+    return jax.lax.fori_loop(0, n, row, jnp.zeros_like(K))
+
+
+def _cholesky_inverse(K: jax.Array) -> jax.Array:
+    """L⁻¹ of K = L Lᵀ by recursive 2×2 blocks (right-looking block Cholesky; batched matmuls only):
+
+    K = [[A, Bᵀ], [B, C]]: L₁₁⁻¹ from A, L₂₁ = B L₁₁⁻ᵀ, L₂₂⁻¹ from the Schur complement C − L₂₁L₂₁ᵀ,
+    L⁻¹ = [[L₁₁⁻¹, 0], [−L₂₂⁻¹ L₂₁ L₁₁⁻¹, L₂₂⁻¹]].
+    """
+    if K.ndim != 2:
+        raise ValueError(f"cholesky_inverse takes one matrix (vmap it for a batch), got shape {K.shape}")
+    n = K.shape[-1]
+    if n <= _BASE_BLOCK:
+        return _cholesky_inverse_small(K)
+    k = n // 2
+    A, Bm, C = K[..., :k, :k], K[..., k:, :k], K[..., k:, k:]
+    Li11 = _cholesky_inverse(A)
+    L21 = Bm @ jnp.swapaxes(Li11, -1, -2)
+    Li22 = _cholesky_inverse(C - L21 @ jnp.swapaxes(L21, -1, -2))
+    low = -(Li22 @ L21 @ Li11)
+    top = jnp.concatenate([Li11, jnp.zeros(K.shape[:-2] + (k, n - k), K.dtype)], axis=-1)
+    return jnp.concatenate([top, jnp.concatenate([low, Li22], axis=-1)], axis=-2)
+
+
+@jax.custom_jvp
+def cholesky_inverse(K: jax.Array) -> jax.Array:
+    """L⁻¹ for K = L Lᵀ (K symmetric positive definite, (n, n); ``vmap`` for batches), lower triangular.
+
+    Computed by recursive blocks with batched matmuls (:func:`_cholesky_inverse`): under ``vmap`` on CPU,
+    LAPACK's per-matrix Cholesky and XLA's triangular solve cost about as much as the eigensolve itself for
+    these small matrices (``python -m benchmarks`` profiles it). NaN if K is not positive definite.
+
+    Derivative rule (all matmuls): dL⁻¹ = −Φ(L⁻¹ dK L⁻ᵀ) L⁻¹, Φ = lower triangle with halved diagonal
+    (from L⁻¹ dK L⁻ᵀ = L⁻¹dL + (L⁻¹dL)ᵀ with L⁻¹dL lower triangular).
+    """
+    return _cholesky_inverse(0.5 * (K + jnp.swapaxes(K, -1, -2)))
+
+
+@cholesky_inverse.defjvp
+def _cholesky_inverse_jvp(primals, tangents):
+    (K,), (dK,) = primals, tangents
+    Li = cholesky_inverse(K)
+    dK = 0.5 * (dK + jnp.swapaxes(dK, -1, -2))
+    S = Li @ dK @ jnp.swapaxes(Li, -1, -2)
+    n = K.shape[-1]
+    phi = jnp.tril(jnp.ones((n, n), K.dtype)) - 0.5 * jnp.eye(n, dtype=K.dtype)
+    return Li, -(S * phi) @ Li
 
 
 def cluster_ids(values, rtol: float = 1e-8):

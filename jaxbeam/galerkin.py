@@ -48,6 +48,7 @@ import numpy as np
 from numpy.polynomial import legendre as npleg
 
 from ._validation import require_int_at_least
+from .eigen import cholesky_inverse
 
 # generalized strain indices (a_ij index − 1)
 E, CB, FB, CTS, FTS, W, T = range(7)
@@ -184,6 +185,15 @@ def _operators(model: ModelSpec, n: int) -> tuple[np.ndarray, np.ndarray, tuple[
     return GK, GM, sidx, vidx
 
 
+def _contract(coef: jax.Array, G: np.ndarray, length) -> jax.Array:
+    """Σ_c L^{1−c} Σ_ij coef_ij G[c, i, j] as one matrix product: under ``vmap`` a single
+    (batch × 5·s²) @ (5·s² × N²) GEMM (an ``einsum`` over c, i, j first forms a (batch, s, s, N, N)
+    intermediate, 4× slower at N = 40)."""
+    L = jnp.asarray(length, jnp.float64)
+    powers = jnp.stack([L ** (1 - c) for c in range(5)])
+    return jnp.tensordot(powers[:, None, None] * coef[None], jnp.asarray(G), 3)
+
+
 def assemble(a: jax.Array, mu: jax.Array, length: jax.Array, model: str | ModelSpec, n_terms: int):
     """Galerkin mass and stiffness matrices (eqs 3.36–3.37 for the shearable model).
 
@@ -201,10 +211,95 @@ def assemble(a: jax.Array, mu: jax.Array, length: jax.Array, model: str | ModelS
     require_int_at_least("n_terms", n_terms, 1)
     spec = get_model(model)
     GK, GM, sidx, vidx = _operators(spec, n_terms)
-    L = jnp.asarray(length, jnp.float64)
-    powers = jnp.stack([L ** (1 - c) for c in range(5)])
-    a_s = a[jnp.array(sidx)][:, jnp.array(sidx)]
-    mu_s = mu[jnp.array(vidx)][:, jnp.array(vidx)]
-    K = jnp.einsum("c,ij,cijab->ab", powers, a_s, jnp.asarray(GK))
-    M = jnp.einsum("c,ij,cijab->ab", powers, mu_s, jnp.asarray(GM))
+    si, vi = jnp.array(sidx), jnp.array(vidx)
+    K = _contract(a[si][:, si], GK, length)
+    M = _contract(mu[vi][:, vi], GM, length)
     return 0.5 * (M + M.T), 0.5 * (K + K.T)
+
+
+# --- mass-normal form ----------------------------------------------------------------------------------
+
+
+def has_kronecker_mass(model: str | ModelSpec) -> bool:
+    """True if the model's mass matrix is M = L (μ_f ⊗ G₀): every generalized velocity is one field's value
+    (no derivatives, unit coefficients, one velocity per field) and all fields share one root order, so one
+    Gram matrix G₀ = ∫₀¹ N Nᵀ dξ serves every block. Holds for ``"shearable"`` (u0, v0, θx, θy, eq 3.36)."""
+    spec = get_model(model)
+    vel = spec.velocities
+    fields = [f for _, f, _, _ in vel]
+    return (
+        all(p == 0 and c == 1.0 for _, _, p, c in vel)
+        and sorted(fields) == sorted(spec.field_names)
+        and len({v for v, _, _, _ in vel}) == len(vel)
+        and len({r for _, r in spec.fields}) == 1
+    )
+
+
+@cache
+def _mass_normal_operators(model: ModelSpec, n: int):
+    """Precomputed blocks of K in the G₀-orthonormal basis (T = chol(G₀)⁻¹, each block T G Tᵀ).
+
+    Returns ``(terms, blocks, T, field_velocity)``: ``terms`` (R, 5) int rows (c, i, j, a, b) — power
+    L^{1−c}, strain pair (i, j) of the model's strain list, field blocks (a, b) — with a nonzero n×n block,
+    ``blocks`` (R, n·n) those blocks, and the velocity index of each field.
+    """
+    GK, GM, sidx, vidx = _operators(model, n)
+    G0 = GM[0, 0, 0, :n, :n]
+    T = np.linalg.inv(np.linalg.cholesky(G0))
+    nf, ns = len(model.fields), len(sidx)
+    terms, blocks = [], []
+    for c, i, j, a, b in np.ndindex(5, ns, ns, nf, nf):
+        blk = GK[c, i, j, a * n : (a + 1) * n, b * n : (b + 1) * n]
+        if np.any(blk):
+            terms.append((c, i, j, a, b))
+            blocks.append((T @ blk @ T.T).reshape(-1))
+    field_velocity = {f: v for v, f, _, _ in model.velocities}
+    return np.array(terms), np.stack(blocks), T, tuple(field_velocity[f] for f in model.field_names)
+
+
+def mass_normal_form(a: jax.Array, mu: jax.Array, length, model: str | ModelSpec, n_terms: int, vectors: jax.Array):
+    r"""The undamped problem K x = ω² M x as a standard symmetric one, K̃ y = ω² y, without a Cholesky
+    factorisation of M or K at run time (models with :func:`has_kronecker_mass`).
+
+    With M = L μ_f ⊗ G₀ (μ_f the nf×nf sectional inertia of the model's fields), G₀ = L_G L_Gᵀ (constant,
+    precomputed) and L μ_f = L_μ L_μᵀ (nf×nf), M = S Sᵀ with S = L_μ ⊗ L_G, so
+
+    .. math::
+
+        \tilde K = S^{-1} K S^{-T},\qquad x = S^{-T} y,\qquad \Phi^T V = Y^T (S^{-1} V).
+
+    K = Σ_c L^{1−c} Σ_ij a_ij G_cij is never formed: with the constant blocks B_ρ = L_G⁻¹ G_ρ L_G⁻ᵀ of
+    its nonzero terms ρ = (c, i, j, field blocks a, b),
+
+    .. math::
+
+        \tilde K_{fg} = \sum_\rho L^{1-c_\rho} a_{i_\rho j_\rho}\,(L_\mu^{-1})_{f a_\rho}
+        (L_\mu^{-1})_{g b_\rho}\, B_\rho,
+
+    one (nf² × R) @ (R × n²) product (under ``vmap`` a single GEMM). Low frequencies come with relative error
+    ~ε·ω²_max/ω²₁ (about 3e-10 at n_terms = 10) against ~1e-14 for
+    :func:`~jaxbeam.eigen.generalized_eigh`'s K-factor reduction (SPEC.md §8).
+
+    Args:
+        a, mu: 7×7 section stiffness and inertia (SI); length: L, m; model, n_terms: static.
+        vectors: (N, k) vectors V in the model's coordinates (e.g. the tip rotations F).
+
+    Returns:
+        ``(K̃ (N, N) in 1/s², symmetric to rounding, S⁻¹V (N, k))``.
+    """
+    spec = get_model(model)
+    if not has_kronecker_mass(spec):
+        raise ValueError(f"model {spec.name!r} has no Kronecker mass matrix; use generalized_eigh")
+    terms, blocks, T, fv = _mass_normal_operators(spec, n_terms)
+    _, _, sidx, _ = _operators(spec, n_terms)
+    si, vi = np.array(sidx), np.array(fv)
+    L = jnp.asarray(length, jnp.float64)
+    c, i, j, fa, fb = terms.T
+    coef = L ** (1.0 - c) * a[si[i], si[j]]  # (R,)
+    Lmi = cholesky_inverse(L * mu[vi][:, vi])  # L_μ⁻¹, nf×nf
+    W = coef[None, None, :] * Lmi[:, fa][:, None, :] * Lmi[:, fb][None, :, :]  # (nf, nf, R)
+    nf, n = len(fv), n_terms
+    Kt = (W @ jnp.asarray(blocks)).reshape(nf, nf, n, n).transpose(0, 2, 1, 3).reshape(nf * n, nf * n)
+    Vt = jnp.asarray(T) @ vectors.reshape(nf, n, -1)  # (I ⊗ L_G⁻¹) V, block by block
+    Vt = jnp.einsum("fa,anj->fnj", Lmi, Vt).reshape(nf * n, -1)
+    return Kt, Vt

@@ -467,38 +467,34 @@ def channel_coefficients(
         if lay is None:
             c.append(0.0), cm.append(0.0), cs.append(0.0), ha.append(1.0), present.append(0.0)
             continue
+        # the covered walls, evaluated together as arrays over walls (one trace, not one per wall)
+        ws = [w for w in range(len(walls)) if _covers(lay, w)]
+        wi = np.array(ws)
+        A_w, B_w = ls_all.A[wi], ls_all.B[wi]
+        hoop = A_w[:, 0, 1] / A_w[:, 0, 0]  # A12/A11
+        b12 = B_w[:, 0, 1] / A_w[:, 0, 0]  # B12/A11
+        n_lo = jnp.stack([ply_interfaces(walls[w])[index[w][ch]] for w in ws])
+        n_hi = jnp.stack([ply_interfaces(walls[w])[index[w][ch] + 1] for w in ws])
+        h = n_hi - n_lo
+        nm = 0.5 * (n_lo + n_hi)
+        e31 = lay.material.e31
         # the sign coordinate (y for flap, x for chord) and the wall-direction cosine paired with it
-        k_sign, tan = (1, cx) if ch == "flap" else (0, cy)
-        mom_terms, sen_terms, area = [], [], []
-        for w in range(len(walls)):
-            if not _covers(lay, w):
-                continue
-            A_w, B_w = ls_all.A[w], ls_all.B[w]
-            hoop = A_w[0, 1] / A_w[0, 0]  # A12/A11
-            b12 = B_w[0, 1] / A_w[0, 0]  # B12/A11
-            n = ply_interfaces(walls[w])
-            i = index[w][ch]
-            n_lo, n_hi = n[i], n[i + 1]
-            h = n_hi - n_lo
-            nm = 0.5 * (n_lo + n_hi)
-            e31 = lay.material.e31
-            c0, c1 = P0[w, k_sign], P1[w, k_sign]
-            # eq 4.1 (flap): y(1 − A12/A11) + dx/ds B12/A11 − dx/ds n_m ; eq 4.2 (chord) with x, dy/ds.
-            # The chord moment about y is M_y = ∮ (x N_zz + dy/ds L_zz) ds, so its n-terms enter with +.
-            sgn = -1.0 if ch == "flap" else 1.0
-            off_a = sgn * tan[w] * (nm - b12)
-            mom_terms.append(e31 * h * _signed_linear_integral(c0, c1, c0 * (1 - hoop) + off_a, c1 * (1 - hoop) + off_a, ell[w]))
-            if layout.sensor_hoop:
-                chi, off_s = 1 - hoop, off_a
-            else:
-                chi, off_s = 1.0, sgn * tan[w] * nm
-            sen_terms.append(e31 * _signed_linear_integral(c0, c1, c0 * chi + off_s, c1 * chi + off_s, ell[w]))
-            area.append(ell[w])
+        k_sign, tan = (1, cx[wi]) if ch == "flap" else (0, cy[wi])
+        c0, c1, ew = P0[wi, k_sign], P1[wi, k_sign], ell[wi]
+        # eq 4.1 (flap): y(1 − A12/A11) + dx/ds B12/A11 − dx/ds n_m ; eq 4.2 (chord) with x, dy/ds.
+        # The chord moment about y is M_y = ∮ (x N_zz + dy/ds L_zz) ds, so its n-terms enter with +.
+        sgn = -1.0 if ch == "flap" else 1.0
+        off_a = sgn * tan * (nm - b12)
+        CM = jnp.sum(e31 * h * _signed_linear_integral(c0, c1, c0 * (1 - hoop) + off_a, c1 * (1 - hoop) + off_a, ew))
+        if layout.sensor_hoop:
+            chi, off_s = 1 - hoop, off_a
+        else:
+            chi, off_s = 1.0, sgn * tan * nm
+        sen = jnp.sum(e31 * _signed_linear_integral(c0, c1, c0 * chi + off_s, c1 * chi + off_s, ew))
         eps = lay.material.eps33
         h_a = jnp.asarray(lay.thickness, jnp.float64)
-        CM = sum(mom_terms)
         # charge per unit rotation q/θ = Σ ē31 ∮σ g ds (D₃ averaged over the layer); C_p = ε̄33 L S / h_a
-        CS = sum(sen_terms) * h_a / (eps * L * sum(area))
+        CS = sen * h_a / (eps * L * jnp.sum(ew))
         c.append(CM * CS / h_a), cm.append(CM), cs.append(CS), ha.append(h_a), present.append(1.0)
     st = lambda v: jnp.stack([jnp.asarray(x, jnp.float64) for x in v])  # noqa: E731
     return ChannelCoefficients(c=st(c), moment=st(cm), sensor=st(cs), thickness=st(ha), present=st(present))

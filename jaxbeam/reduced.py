@@ -26,22 +26,28 @@ The small problem K_RR y = ν M_RR y (its Cholesky inverse, :func:`~jaxbeam.eige
 M-orthonormal pseudo-modes Y with frequencies √ν (above ω_m by the Rayleigh quotient). The reduced system
 is modal: frequencies Ω̃ = (Ω_m, √ν), tip-rotation participations B̃ = (Φ_mᵀF; YᵀWᵀG), and its closed-loop
 state matrix is the balanced one of :func:`~jaxbeam.closed_loop.modal_state_matrix` with 2m + 4p states.
-Modes are selected exactly as :func:`~jaxbeam.closed_loop.closed_loop` does
-(:func:`~jaxbeam.closed_loop.select_modes`), so results come in the same order.
+Modes are selected as :func:`~jaxbeam.closed_loop.closed_loop` does
+(:func:`~jaxbeam.closed_loop.select_modes`, by natural frequency |λ|), except that eigenvalues with
+|λ| ≥ ω_{m+1} (the first truncated frequency) rank last: the reduced model does not resolve them, and a
+heavily damped pseudo-mode (Re λ ≪ −ω_{m+1}) must not displace a physical mode.
 
-**Cost.** The undamped problem is reduced with the Cholesky factor of K as in
-:func:`~jaxbeam.eigen.generalized_eigh`, but L⁻¹ is formed by recursive blocks of batched matmuls
-(:func:`cholesky_inverse`) — under ``vmap`` on CPU, LAPACK's per-matrix Cholesky plus XLA's triangular
-solves cost 3–4× the eigensolve itself for N = 40 — and only ΦᵀF is formed, never Φ.
+**Cost.** For models whose mass matrix is a Kronecker product (the shearable model: M = L μ_f ⊗ G₀), the
+undamped problem is solved in its mass-normal form K̃ = S⁻¹KS⁻ᵀ (:func:`~jaxbeam.galerkin.mass_normal_form`):
+the constant factor of G₀ is folded into the precomputed basis integrals and the design-dependent one is
+an nf×nf (4×4) Cholesky, so there is no N×N factorisation at run time and K̃ comes out of one GEMM; only
+ΦᵀF = Yᵀ(S⁻¹F) is formed, never Φ. Frequencies are then accurate to ~3e-10 relative (ε·ω²_max/ω²₁) rather
+than the ~1e-14 of the K-factor reduction, far below the reduction's own error. Other models, and
+:func:`reduced_closed_loop_of_system` (given M, K), use the K-factor reduction with L⁻¹ by recursive
+blocks (:func:`~jaxbeam.eigen.cholesky_inverse`).
 
 **Accuracy** (checked by ``tests/test_reduced.py`` and at run time by ``python -m benchmarks``): on the
 benchmark's random diamond wings with two 1 mm PZT-4 layers, K_v up to 0.5 s (about 5× the first
 mode's optimum), n_terms = 10, the max abs error of the first three damping factors against the full
-2N-state solution was 1.7e-4 (m = 6, p = 1), 2.4e-5 (8, 1), 5.8e-6 (10, 1), 1.9e-6 (12, 1), 1.2e-7 (6, 2),
-5e-9 (8, 2; the default, 24 states instead of 80) and 3e-11 (6, 3). It is an approximation: keep
-``n_keep`` well below ``n_modes`` (the 4th mode at m = 6, p = 2 was mis-selected in one design of 512) and
-check against :func:`~jaxbeam.closed_loop.closed_loop` (the reference) for a new design family or gain
-range. The derivation assumes dissipative feedback (C11, C22 ≥ 0 with K_v ≥ 0); with the default sensor
+2N-state solution (3 × 2048 designs) was 2.2e-5 (m = 4, p = 2), 2.5e-7 (6, 2), 3.6e-8 (4, 3; 20 states),
+1.2e-8 (8, 2; the default, 24 states instead of 80) and 1.0e-10 (6, 3): higher static orders buy more
+than more retained modes. It is an approximation: keep ``n_keep`` below ``n_modes`` and check against
+:func:`~jaxbeam.closed_loop.closed_loop` (the reference) for a new design family or gain range. The
+derivation assumes dissipative feedback (C11, C22 ≥ 0 with K_v ≥ 0); with the default sensor
 (span strain only, eq 4.23) C changes sign for ply angles near 53°–69° on the diamond, the loop is then
 unstable and the reduced pseudo-modes may be spurious.
 
@@ -66,9 +72,9 @@ import jax.numpy as jnp
 
 from ._validation import require_int_at_least
 from .beam import Beam
-from .closed_loop import AdaptiveSystem, Gains, adaptive_system, check_design, check_gains, eigen_summary
-from .eigen import eigh_safe
-from .galerkin import _operators, get_model
+from .closed_loop import AdaptiveSystem, Gains, check_design, check_gains, eigen_summary
+from .eigen import cholesky_inverse, eigh_safe
+from .galerkin import assemble, get_model, has_kronecker_mass, mass_normal_form
 from .piezo import PiezoLayout, adaptive_beam, channel_coefficients, tip_rotation_vectors
 from .section import section_properties
 
@@ -95,84 +101,13 @@ def _check_sizes(n_dofs: int, n_modes: int, n_keep: int, n_static: int) -> None:
         )
 
 
-#: blocks of at most this size are factorised by a loop (one compiled body) instead of further splitting
-_BASE_BLOCK = 16
-
-
-def _cholesky_inverse_small(K: jax.Array) -> jax.Array:
-    """L⁻¹ of K = L Lᵀ for one block (n ≤ ``_BASE_BLOCK``): left-looking Cholesky by columns, then forward
-    substitution by rows, each a ``fori_loop`` of masked matrix–vector products (small compile, batched
-    under ``vmap``)."""
-    n = K.shape[-1]
-    idx = jnp.arange(n)
-
-    def column(j, L):
-        v = K[:, j] - L @ L[j, :]  # columns ≥ j of L are still zero
-        d = jnp.sqrt(v[j])
-        return L.at[:, j].set(jnp.where(idx > j, v / d, jnp.where(idx == j, d, 0.0)))
-
-    L = jax.lax.fori_loop(0, n, column, jnp.zeros_like(K))
-    eye = jnp.eye(n, dtype=K.dtype)
-
-    def row(i, X):
-        li = jnp.where(idx < i, L[i, :], 0.0)  # rows ≥ i of X are still zero
-        return X.at[i, :].set((eye[i] - li @ X) / L[i, i])
-
-    return jax.lax.fori_loop(0, n, row, jnp.zeros_like(K))
-
-
-def _cholesky_inverse(K: jax.Array) -> jax.Array:
-    """L⁻¹ of K = L Lᵀ by recursive 2×2 blocks (right-looking block Cholesky; batched matmuls only):
-
-    K = [[A, Bᵀ], [B, C]]: L₁₁⁻¹ from A, L₂₁ = B L₁₁⁻ᵀ, L₂₂⁻¹ from the Schur complement C − L₂₁L₂₁ᵀ,
-    L⁻¹ = [[L₁₁⁻¹, 0], [−L₂₂⁻¹ L₂₁ L₁₁⁻¹, L₂₂⁻¹]].
-    """
-    if K.ndim != 2:
-        raise ValueError(f"cholesky_inverse takes one matrix (vmap it for a batch), got shape {K.shape}")
-    n = K.shape[-1]
-    if n <= _BASE_BLOCK:
-        return _cholesky_inverse_small(K)
-    k = n // 2
-    A, Bm, C = K[..., :k, :k], K[..., k:, :k], K[..., k:, k:]
-    Li11 = _cholesky_inverse(A)
-    L21 = Bm @ jnp.swapaxes(Li11, -1, -2)
-    Li22 = _cholesky_inverse(C - L21 @ jnp.swapaxes(L21, -1, -2))
-    low = -(Li22 @ L21 @ Li11)
-    top = jnp.concatenate([Li11, jnp.zeros(K.shape[:-2] + (k, n - k), K.dtype)], axis=-1)
-    return jnp.concatenate([top, jnp.concatenate([low, Li22], axis=-1)], axis=-2)
-
-
-@jax.custom_jvp
-def cholesky_inverse(K: jax.Array) -> jax.Array:
-    """L⁻¹ for K = L Lᵀ (K symmetric positive definite, (n, n); ``vmap`` for batches), lower triangular.
-
-    Computed by recursive blocks with batched matmuls (:func:`_cholesky_inverse`): under ``vmap`` on CPU,
-    LAPACK's per-matrix Cholesky and XLA's triangular solve cost about as much as the eigensolve itself for
-    these small matrices (``python -m benchmarks`` profiles it). NaN if K is not positive definite.
-
-    Derivative rule (all matmuls): dL⁻¹ = −Φ(L⁻¹ dK L⁻ᵀ) L⁻¹, Φ = lower triangle with halved diagonal
-    (from L⁻¹ dK L⁻ᵀ = L⁻¹dL + (L⁻¹dL)ᵀ with L⁻¹dL lower triangular).
-    """
-    return _cholesky_inverse(0.5 * (K + jnp.swapaxes(K, -1, -2)))
-
-
-@cholesky_inverse.defjvp
-def _cholesky_inverse_jvp(primals, tangents):
-    (K,), (dK,) = primals, tangents
-    Li = cholesky_inverse(K)
-    dK = 0.5 * (dK + jnp.swapaxes(dK, -1, -2))
-    S = Li @ dK @ jnp.swapaxes(Li, -1, -2)
-    n = K.shape[-1]
-    phi = jnp.tril(jnp.ones((n, n), K.dtype)) - 0.5 * jnp.eye(n, dtype=K.dtype)
-    return Li, -(S * phi) @ Li
-
-
 def undamped_modal_inputs(K: jax.Array, M: jax.Array, F: jax.Array) -> tuple[jax.Array, jax.Array]:
     """All natural ω² (ascending, (N,)) and the modal tip rotations ΦᵀF ((N, 2)) of K x = ω² M x.
 
     The same reduction as :func:`~jaxbeam.eigen.generalized_eigh` (Cholesky factor of K, A = L⁻¹ M L⁻ᵀ,
-    :func:`~jaxbeam.eigen.eigh_safe`), with L⁻¹ formed by :func:`cholesky_inverse` and without forming the
-    eigenvectors: with A y = μ y, Φ = L⁻ᵀ Y diag(μ)^{-1/2}, so ΦᵀF = diag(μ)^{-1/2} Yᵀ (L⁻¹F).
+    :func:`~jaxbeam.eigen.eigh_safe`), with L⁻¹ formed by :func:`~jaxbeam.eigen.cholesky_inverse` and
+    without forming the eigenvectors: with A y = μ y, Φ = L⁻ᵀ Y diag(μ)^{-1/2}, so
+    ΦᵀF = diag(μ)^{-1/2} Yᵀ (L⁻¹F).
     """
     Li = cholesky_inverse(K)
     A = Li @ M @ Li.T
@@ -182,44 +117,39 @@ def undamped_modal_inputs(K: jax.Array, M: jax.Array, F: jax.Array) -> tuple[jax
     return lam, (Y.T @ (Li @ F)) * jnp.sqrt(lam)[:, None]
 
 
-def _assemble(a: jax.Array, mu: jax.Array, length: jax.Array, model: str, n_terms: int):
-    """M, K exactly as :func:`~jaxbeam.galerkin.assemble` (same precomputed basis integrals), contracted as
-    one matrix product per matrix: under ``vmap`` that is a single (batch × 5·s²) @ (5·s² × N²) GEMM, where
-    ``einsum`` first forms a (batch, s, s, N, N) intermediate (4× slower at N = 40)."""
-    GK, GM, sidx, vidx = _operators(get_model(model), n_terms)
-    L = jnp.asarray(length, jnp.float64)
-    powers = jnp.stack([L ** (1 - c) for c in range(5)])
-    si, vi = jnp.array(sidx), jnp.array(vidx)
-    a_s, mu_s = a[si][:, si], mu[vi][:, vi]
-    K = jnp.tensordot(powers[:, None, None] * a_s[None], jnp.asarray(GK), 3)
-    M = jnp.tensordot(powers[:, None, None] * mu_s[None], jnp.asarray(GM), 3)
-    return 0.5 * (M + M.T), 0.5 * (K + K.T)
-
-
-def fast_adaptive_system(
+def modal_inputs(
     beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 3
-) -> AdaptiveSystem:
-    """:func:`~jaxbeam.closed_loop.adaptive_system` with the GEMM-form assembly of :func:`_assemble`
-    (identical M, K to rounding; ``tests/test_reduced.py`` checks it)."""
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Design → (ω² ascending (N,), ΦᵀF (N, 2), (C11, C22)) of the adaptive beam, the inputs of the reduction.
+
+    One section evaluation serves M, K and the channel coefficients. For models with a Kronecker mass
+    matrix (``"shearable"``) the undamped problem is solved in its mass-normal form
+    (:func:`~jaxbeam.galerkin.mass_normal_form`: no run-time Cholesky of the N×N matrices; frequencies to
+    ~3e-10 relative), otherwise by :func:`undamped_modal_inputs` (K-factor reduction).
+    """
     ab = adaptive_beam(beam, layout)
     sec = section_properties(ab.points, ab.walls, n_gauss=n_gauss)
-    M, K = _assemble(sec.a, sec.mu, beam.length, model, n_terms)
     F = tip_rotation_vectors(model, n_terms, beam.length)
-    cc = channel_coefficients(beam, layout, n_gauss=n_gauss)
-    return AdaptiveSystem(M=M, K=K, F=F, c=cc.c, coefficients=cc, length=beam.length)
+    c = channel_coefficients(beam, layout, n_gauss=n_gauss, section=sec).c
+    if has_kronecker_mass(model):
+        Kt, Ft = mass_normal_form(sec.a, sec.mu, ab.length, model, n_terms, F)
+        lam, Y = eigh_safe(Kt)
+        return lam, Y.T @ Ft, c
+    M, K = assemble(sec.a, sec.mu, ab.length, model, n_terms)
+    lam, B = undamped_modal_inputs(K, M, F)
+    return lam, B, c
 
 
-def reduced_modal_system(
-    sys: AdaptiveSystem, n_modes: int = DEFAULT_N_MODES, n_static: int = DEFAULT_N_STATIC
-) -> tuple[jax.Array, jax.Array]:
-    """The reduced modal system: frequencies Ω̃ (m + 2p,) rad/s and tip-rotation participations B̃ (m + 2p, 2).
+def reduced_modes(
+    lam: jax.Array, B: jax.Array, n_modes: int = DEFAULT_N_MODES, n_static: int = DEFAULT_N_STATIC
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The reduced modal system from all natural ω² (ascending) and ΦᵀF: frequencies Ω̃ (m + 2p,) rad/s,
+    tip-rotation participations B̃ (m + 2p, 2), and the truncation frequency ω_{m+1} (rad/s).
 
     Ω̃ = (ω_1 … ω_m, √ν_1 … √ν_2p): the m lowest natural frequencies followed by the 2p static-correction
     pseudo-modes; B̃ (rad per unit modal coordinate) plays the role of ΦᵀF. See the module docstring.
     """
-    N = sys.M.shape[-1]
-    _check_sizes(N, n_modes, 1, n_static)
-    lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
+    _check_sizes(lam.shape[-1], n_modes, 1, n_static)
     Bm, G = B[:n_modes], B[n_modes:]
     lam_r = lam[n_modes:]
     w = lam_r / lam_r[0]  # truncated ω² relative to the first truncated one (≥ 1)
@@ -236,7 +166,25 @@ def reduced_modal_system(
     Y = Li.T @ Z  # Yᵀ Mrr Y = I, Yᵀ Krr Y = diag(ν)
     Br = Y.T @ (W.T @ G)  # (R Y)ᵀ F
     Om = jnp.sqrt(jnp.concatenate([lam[:n_modes], nu]))
-    return Om, jnp.concatenate([Bm, Br], axis=0)
+    return Om, jnp.concatenate([Bm, Br], axis=0), jnp.sqrt(lam_r[0])
+
+
+def reduced_modal_system(
+    sys: AdaptiveSystem, n_modes: int = DEFAULT_N_MODES, n_static: int = DEFAULT_N_STATIC
+) -> tuple[jax.Array, jax.Array]:
+    """The reduced modal system (Ω̃, B̃) of an assembled system (:func:`reduced_modes` after the K-factor
+    reduction :func:`undamped_modal_inputs`)."""
+    Om, B, _ = reduced_modes(*undamped_modal_inputs(sys.K, sys.M, sys.F), n_modes, n_static)
+    return Om, B
+
+
+def _state_matrix(Om: jax.Array, B: jax.Array, c: jax.Array, g: Gains) -> jax.Array:
+    P = (B * (g.kp * c)[None, :]) @ B.T
+    D = (B * (g.kv * c)[None, :]) @ B.T
+    n = Om.shape[0]
+    top = jnp.concatenate([jnp.zeros((n, n)), jnp.diag(Om)], axis=1)
+    bot = jnp.concatenate([-jnp.diag(Om) - P / Om[None, :], -D], axis=1)
+    return jnp.concatenate([top, bot], axis=0)
 
 
 def reduced_state_matrix(sys: AdaptiveSystem, g: Gains, n_modes: int = DEFAULT_N_MODES, n_static: int = DEFAULT_N_STATIC) -> jax.Array:
@@ -246,12 +194,7 @@ def reduced_state_matrix(sys: AdaptiveSystem, g: Gains, n_modes: int = DEFAULT_N
     A = [[0, Ω̃], [−Ω̃ − P Ω̃⁻¹, −D]], P = B̃ diag(K_p C) B̃ᵀ, D = B̃ diag(K_v C) B̃ᵀ.
     """
     Om, B = reduced_modal_system(sys, n_modes, n_static)
-    P = (B * (g.kp * sys.c)[None, :]) @ B.T
-    D = (B * (g.kv * sys.c)[None, :]) @ B.T
-    n = Om.shape[0]
-    top = jnp.concatenate([jnp.zeros((n, n)), jnp.diag(Om)], axis=1)
-    bot = jnp.concatenate([-jnp.diag(Om) - P / Om[None, :], -D], axis=1)
-    return jnp.concatenate([top, bot], axis=0)
+    return _state_matrix(Om, B, sys.c, g)
 
 
 @partial(
@@ -286,19 +229,48 @@ class ReducedClosedLoop:
     n_modes: int
 
 
+def reduced_closed_loop_of_modes(
+    lam: jax.Array, B: jax.Array, c: jax.Array, g: Gains, *, n_modes: int = DEFAULT_N_MODES, n_keep: int = 6,
+    n_static: int = DEFAULT_N_STATIC,
+) -> ReducedClosedLoop:
+    """Reduced closed-loop eigen-analysis from the undamped modal inputs (ω², ΦᵀF, C) (jit/vmap/grad-able).
+
+    Closed-loop eigenvalues with |λ| at or above the truncation frequency ω_{m+1} rank after all others
+    (``cutoff`` of :func:`~jaxbeam.closed_loop.select_modes`): the reduced model does not resolve them, and
+    a heavily damped static-correction pseudo-mode (Re λ ≪ −ω_{m+1}, small Im λ) would otherwise be
+    selected ahead of the physical modes.
+    """
+    _check_sizes(lam.shape[-1], n_modes, n_keep, n_static)
+    Om, Bt, cut = reduced_modes(lam, B, n_modes, n_static)
+    A = _state_matrix(Om, Bt, c, g)
+    return ReducedClosedLoop(**eigen_summary(A, n_keep, cutoff=cut), c=c, n_modes=n_modes)
+
+
 def reduced_closed_loop_of_system(
     sys: AdaptiveSystem, g: Gains, *, n_modes: int = DEFAULT_N_MODES, n_keep: int = 6, n_static: int = DEFAULT_N_STATIC
 ) -> ReducedClosedLoop:
-    """Reduced closed-loop eigen-analysis of an assembled system (jit/vmap/grad-able)."""
-    _check_sizes(sys.M.shape[-1], n_modes, n_keep, n_static)
-    A = reduced_state_matrix(sys, g, n_modes, n_static)
-    return ReducedClosedLoop(**eigen_summary(A, n_keep), c=sys.c, n_modes=n_modes)
+    """Reduced closed-loop eigen-analysis of an assembled system (K-factor reduction; jit/vmap/grad-able)."""
+    lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
+    return reduced_closed_loop_of_modes(lam, B, sys.c, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
+
+
+def reduced_closed_loop_of_design(
+    beam: Beam, layout: PiezoLayout, g: Gains, *, n_terms: int = 8, n_modes: int = DEFAULT_N_MODES,
+    n_keep: int = 6, n_static: int = DEFAULT_N_STATIC, model: str = "shearable", n_gauss: int = 3,
+) -> ReducedClosedLoop:
+    """Design → reduced closed loop (:func:`modal_inputs`, then :func:`reduced_closed_loop_of_modes`):
+    the traceable body of :func:`reduced_closed_loop`, for users' own ``jit``/``vmap``/``grad`` (validate
+    first with :func:`~jaxbeam.closed_loop.check_design`)."""
+    lam, B, c = modal_inputs(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
+    return reduced_closed_loop_of_modes(lam, B, c, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
 
 
 @partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_keep", "n_static", "n_gauss"))
 def _reduced_closed_loop(beam, layout, g, n_terms, model, n_modes, n_keep, n_static, n_gauss):
-    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
-    return reduced_closed_loop_of_system(sys, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
+    return reduced_closed_loop_of_design(
+        beam, layout, g, n_terms=n_terms, n_modes=n_modes, n_keep=n_keep, n_static=n_static, model=model,
+        n_gauss=n_gauss,
+    )
 
 
 def reduced_closed_loop(
@@ -339,7 +311,8 @@ def reduced_closed_loop(
 
 
 __all__ = [
-    "DEFAULT_N_MODES", "DEFAULT_N_STATIC", "ReducedClosedLoop", "cholesky_inverse", "fast_adaptive_system",
-    "undamped_modal_inputs", "reduced_closed_loop", "reduced_closed_loop_of_system",
-    "reduced_modal_system", "reduced_state_matrix",
+    "DEFAULT_N_MODES", "DEFAULT_N_STATIC", "ReducedClosedLoop", "cholesky_inverse", "modal_inputs",
+    "undamped_modal_inputs", "reduced_closed_loop", "reduced_closed_loop_of_design",
+    "reduced_closed_loop_of_modes", "reduced_closed_loop_of_system", "reduced_modal_system", "reduced_modes",
+    "reduced_state_matrix",
 ]

@@ -322,12 +322,11 @@ def section_properties(points, walls, *, n_gauss: int = 3) -> SectionProperties:
 
     H0, H1 = _velocity_maps(x, y, CX, CY, Fw, rt)
     m0, m1, m2 = ls.m0, ls.m1, ls.m2
-    mu = (
-        jnp.einsum("wg,w,wgai,wgaj->ij", ds, m0, H0, H0)
-        + jnp.einsum("wg,w,wgai,wgaj->ij", ds, m1, H0, H1)
-        + jnp.einsum("wg,w,wgai,wgaj->ij", ds, m1, H1, H0)
-        + jnp.einsum("wg,w,wgai,wgaj->ij", ds, m2, H1, H1)
-    )
+    # μ = Σ ds [H0; H1]ᵀ [[m0, m1], [m1, m2]] [H0; H1], as one (12·6 × 7)ᵀ(12·6 × 7) product
+    mw = lambda v: v[:, None, None, None]  # noqa: E731
+    left = jnp.concatenate([H0, H1], axis=-2) * ds[:, :, None, None]
+    right = jnp.concatenate([mw(m0) * H0 + mw(m1) * H1, mw(m1) * H0 + mw(m2) * H1], axis=-2)
+    mu = left.reshape(-1, 7).T @ right.reshape(-1, 7)
     mu = 0.5 * (mu + mu.T)
 
     ones = jnp.ones_like(x)

@@ -190,10 +190,12 @@ def test_diamond_eigenvector_pair_gradient_finite_and_matches_fd(theta):
 
 def test_plain_eigh_rule_fails_at_the_degenerate_pair():
     # JAX's own rule divides by the rounding-level (or zero) gap inside the pair: the pair's u0 energy gets
-    # NaN or a wrong derivative (measured 3 % … 400 % off here), where the safe rule is within 1e-6
+    # NaN or a wrong derivative, where the safe rule is within 1e-6. How wrong depends on rounding noise
+    # (measured 3 % … 400 % with einsum assembly, 10 %, 31 %, 70 % with the GEMM-form assembly), so the
+    # test asserts that it is wrong by more than 1 % at every angle.
     errors = []
     for theta in (45.0, 60.0, 75.0):
         fd = _richardson(theta)[1]
         g = float(pair_jacrev(theta, "plain")[1])
         errors.append(np.inf if not np.isfinite(g) else abs(g / fd - 1))
-    assert min(errors) > 1e-3 and max(errors) > 1.0, errors
+    assert min(errors) > 1e-2, errors

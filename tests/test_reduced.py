@@ -11,13 +11,18 @@ import pytest
 from jax.test_util import check_grads
 
 import jaxbeam  # noqa: F401  (first)
+from jaxbeam.beam import Beam
 from jaxbeam.closed_loop import adaptive_system, closed_loop, gains
+from jaxbeam.eigen import cholesky_inverse
+from jaxbeam.examples import uniform_laminate
+from jaxbeam.galerkin import has_kronecker_mass, mass_normal_form
+from jaxbeam.materials import GRAPHITE_EPOXY_TABLE_3_1
 from jaxbeam.piezo import piezo_layer, piezo_layout
 from jaxbeam.reduced import (
-    cholesky_inverse,
-    fast_adaptive_system,
+    modal_inputs,
     reduced_closed_loop,
     reduced_closed_loop_of_system,
+    undamped_modal_inputs,
 )
 
 N_TERMS = 8
@@ -64,12 +69,41 @@ def test_more_static_orders_are_more_accurate():
     assert err[1] < err[0] / 10
 
 
-def test_fast_system_equals_adaptive_system():
-    beam = jaxbeam.diamond_wing(40.0)
-    a = jax.jit(lambda b: adaptive_system(b, LAYOUT, n_terms=N_TERMS))(beam)
-    f = jax.jit(lambda b: fast_adaptive_system(b, LAYOUT, n_terms=N_TERMS))(beam)
-    for x, y in ((a.M, f.M), (a.K, f.K), (a.c, f.c), (a.F, f.F)):
-        np.testing.assert_allclose(y, x, rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(x))))
+def test_mass_normal_form_matches_the_k_factor_reduction():
+    """modal_inputs (mass-normal form, no N×N Cholesky) vs undamped_modal_inputs (K-factor reduction)."""
+    assert has_kronecker_mass("shearable") and not has_kronecker_mass("full")
+    assert not has_kronecker_mass("unshearable") and not has_kronecker_mass("extension-twist")
+    for beam in (jaxbeam.diamond_wing(40.0), jaxbeam.box_beam_table_3_1(20.0)):
+        lay = _layout(beam)
+        sys = jax.jit(lambda b, lay=lay: adaptive_system(b, lay, n_terms=N_TERMS))(beam)
+        lam_k, B_k = undamped_modal_inputs(sys.K, sys.M, sys.F)
+        lam, B, c = jax.jit(lambda b, lay=lay: modal_inputs(b, lay, n_terms=N_TERMS))(beam)
+        np.testing.assert_allclose(lam, lam_k, rtol=1e-9)
+        np.testing.assert_allclose(c, sys.c, rtol=1e-12)
+        # Φᵀ F is defined up to rotations inside degenerate clusters: compare the cluster-invariant B Bᵀ
+        # per cluster of the first 8 modes (the diamond's pairs) via the sum over each pair
+        for k in range(0, 8, 2):
+            np.testing.assert_allclose(B[k : k + 2].T @ B[k : k + 2], B_k[k : k + 2].T @ B_k[k : k + 2],
+                                       rtol=1e-7, atol=1e-9 * float(np.abs(B_k[:8]).max()) ** 2)
+    with pytest.raises(ValueError, match="no Kronecker mass"):
+        mass_normal_form(jnp.eye(7), jnp.eye(7), 1.0, "full", 4, jnp.zeros((24, 2)))
+
+
+def test_heavily_damped_high_mode_is_not_selected_among_the_lowest():
+    """A short, stiff diamond whose tip damper drives a high mode near critical damping (λ ≈ −7e4 + 1.2e3 i
+    in the full model, a pseudo-mode −1.6e4 + 670 i in the reduced one): modes are ranked by |λ|, and the
+    reduced model ranks |λ| ≥ ω_{m+1} last, so both report the physical third mode (regression: both
+    once returned ξ₃ ≈ 1)."""
+    for x in ([48.150957, 0.03272586, 0.28237862, 0.28405664, 1.73345903, 0.00766578],
+              [21.8111416, 0.0146643486, 0.219394096, 0.248757049, 2.23992272, 0.0135766040]):
+        theta, kv, width, depth, length, h = x
+        pts = jnp.array([[width / 2, 0.0], [0.0, depth / 2], [-width / 2, 0.0], [0.0, -depth / 2]])
+        beam = Beam(points=pts, walls=uniform_laminate(theta, h, GRAPHITE_EPOXY_TABLE_3_1), length=length)
+        g = gains(0.0, kv)
+        full = closed_loop(beam, LAYOUT, g, n_terms=10, n_modes=3)
+        red = reduced_closed_loop(beam, LAYOUT, g, n_terms=10, n_modes=8, n_keep=3, n_static=2)
+        assert float(full.damping[2]) < 0.2
+        np.testing.assert_allclose(red.damping, full.damping, rtol=0, atol=1e-6)
 
 
 def test_cholesky_inverse_and_its_derivative():
