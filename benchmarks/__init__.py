@@ -123,19 +123,38 @@ def _reduced_state_matrix(x, n_terms, n_modes, n_static):
     return _state_matrix(Om, Bt, c, g)
 
 
+#: batches larger than this are evaluated in chunks of this size inside the compiled function
+#: (``lax.map(..., batch_size=CHUNK)``: a vmapped body looped over chunks), so intermediates stay in cache;
+#: applied alike to the forward path, the gradient and the bound. Measured at batch 8192: 10–15 % faster
+#: forward than one 8192-wide vmap, and no change for the bound (its LAPACK loop is per matrix anyway).
+CHUNK = 1024
+
+
+def batched(f):
+    """jit of f mapped over the leading axis: one ``vmap`` up to :data:`CHUNK` rows, chunks of CHUNK above."""
+
+    def run(*args):
+        B = jax.tree.leaves(args)[0].shape[0]
+        if B <= CHUNK:
+            return jax.vmap(f)(*args)
+        return jax.lax.map(lambda a: f(*a), args, batch_size=CHUNK)
+
+    return jax.jit(run)
+
+
 @cache
 def make_functions(n_terms: int, n_modes: int, n_static: int) -> dict:
-    """The jitted, vmapped batch functions (compiled on first call, per batch size), keyed by name."""
+    """The jitted, batched functions (compiled on first call, per batch size), keyed by name."""
     return {
-        "forward": jax.jit(jax.vmap(lambda x: forward_one(x, n_terms, n_modes, n_static))),
-        "grad": jax.jit(jax.vmap(jax.value_and_grad(lambda x: objective_one(x, n_terms, n_modes, n_static)))),
-        "full": jax.jit(jax.vmap(lambda x: full_one(x, n_terms))),
-        "standard_form": jax.jit(jax.vmap(lambda x: standard_form_one(x, n_terms))),
+        "forward": batched(lambda x: forward_one(x, n_terms, n_modes, n_static)),
+        "grad": batched(jax.value_and_grad(lambda x: objective_one(x, n_terms, n_modes, n_static))),
+        "full": batched(lambda x: full_one(x, n_terms)),
+        "standard_form": batched(lambda x: standard_form_one(x, n_terms)),
         # the bound: the symmetric eigensolve alone, on precomputed standard-form matrices
-        "bound": jax.jit(jax.vmap(lambda A: jnp.linalg.eigh(A, symmetrize_input=False))),
+        "bound": batched(lambda A: jnp.linalg.eigh(A, symmetrize_input=False)),
         # for the profile: pieces of the forward path
-        "matrices": jax.jit(jax.vmap(lambda x: matrices_one(x, n_terms))),
-        "undamped": jax.jit(jax.vmap(lambda x: modal_inputs(design(x)[0], LAYOUT, n_terms=n_terms))),
-        "state_matrix": jax.jit(jax.vmap(lambda x: _reduced_state_matrix(x, n_terms, n_modes, n_static))),
-        "small_eigvals": jax.jit(jax.vmap(jnp.linalg.eigvals)),
+        "matrices": batched(lambda x: matrices_one(x, n_terms)),
+        "undamped": batched(lambda x: modal_inputs(design(x)[0], LAYOUT, n_terms=n_terms)),
+        "state_matrix": batched(lambda x: _reduced_state_matrix(x, n_terms, n_modes, n_static)),
+        "small_eigvals": batched(jnp.linalg.eigvals),
     }

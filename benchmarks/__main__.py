@@ -6,7 +6,7 @@ Measures, in one process (plus two worker processes for the all-core figures), o
 * baseline — :mod:`benchmarks.baseline_numpy`, a Python loop per design (numpy/scipy, full 2N-state
   ``scipy.linalg.eig``), single process; cross-checked against jaxbeam's full solution;
 * forward — design → a_ij, b_i → M, K, K_c → reduced closed loop (:mod:`jaxbeam.reduced`) → damping of
-  the 3 lowest modes, jit + vmap, batches 1, 64, 1024, 8192;
+  the 3 lowest modes, jit + vmap (batches above 1024 in chunks of 1024, forward and bound alike), batches 1, 64, 1024, 8192;
 * full — the same with jaxbeam's full 2N-state ``eigvals`` (:func:`jaxbeam.closed_loop.closed_loop_of_system`);
 * bound — ``eigh`` of the same N×N undamped problem (its symmetric standard form) alone, same batch and
   cores: no design can be evaluated faster than its undamped eigenproblem with these kernels;
@@ -521,7 +521,7 @@ def report_markdown(r: dict) -> str:
     L.append(f"| baseline (numpy/scipy loop, 1 process) | {_f(r['baseline_designs_per_s'])} designs/s |")
     L.append(f"| jaxbeam full 2N-state `eigvals`, jit+vmap, 1 process | {_f(r['full_designs_per_s'])} designs/s |")
     L.append(f"| jaxbeam forward (reduced), 1 process | {_f(r['forward_designs_per_s'])} designs/s |")
-    L.append(f"| bound (`eigh` of the N×N problem alone), 1 process | {_f(r['bound_designs_per_s'])} designs/s |")
+    L.append(f"| bound (`eigh` of the N×N mass-normal form alone), 1 process | {_f(r['bound_designs_per_s'])} designs/s |")
     L.append(f"| forward / baseline | {r['forward_over_baseline']:.1f}× |")
     L.append(f"| forward / bound | {100 * r['forward_over_bound']:.0f} % |")
     L.append(f"| gradient / forward (time) | {_f(r['grad_over_forward'], '{:.2f}')}× |")
@@ -551,7 +551,9 @@ def report_markdown(r: dict) -> str:
     L.append("\n1p: one process (in-process, `PJRT_NPROC=1`: one core). 2p: two `python -m benchmarks --worker` "
              "processes with `PJRT_NPROC=1`, `OPENBLAS_NUM_THREADS=1`, half the batch each, started together "
              "(throughput = designs / wall time of both). The baseline is always the single-process numpy loop; "
-             "the bound runs on the same cores as the forward path it is compared with.\n")
+             "the bound runs on the same cores as the forward path it is compared with. Batches above "
+             f"{bm.CHUNK} run as chunks of {bm.CHUNK} inside one compiled function (`lax.map`), forward, "
+             "gradient and bound alike.\n")
     L.append(f"## Scaling with n_terms (batch {r['config']['scan_batch']}, single process)\n")
     L.append("| n_terms | dofs | forward/s | bound/s | fwd/bound | forward compile s | max \\|Δξ1..3\\| vs n_terms="
              f"{r['config']['scan'][-1]} |")

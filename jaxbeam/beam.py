@@ -37,7 +37,7 @@ class Beam:
     def replace(self, **changes) -> Beam:
         return dataclasses.replace(self, **changes)
 
-    def section(self, n_gauss: int = 3) -> SectionProperties:
+    def section(self, n_gauss: int = 2) -> SectionProperties:
         """Section constants a_ij, b_i, … of this beam's cross-section."""
         return section_properties(self.points, self.walls, n_gauss=n_gauss)
 
@@ -64,7 +64,7 @@ def diamond_beam(width, depth, walls, length) -> Beam:
     return beam(diamond_points(width, depth), walls, length)
 
 
-def check_beam(b: Beam, n_gauss: int = 3) -> None:
+def check_beam(b: Beam, n_gauss: int = 2) -> None:
     """All input checks on a concrete design (no-op for traced leaves)."""
     require_positive("length", b.length, "m")
     check_section(b.points, b.walls, n_gauss)

@@ -134,7 +134,7 @@ class AdaptiveSystem:
 
 
 def adaptive_system(
-    beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 3
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 2
 ) -> AdaptiveSystem:
     """M, K of the beam with its piezo plies, F and C11, C22 (jit-able; validate first with
     :func:`check_design`)."""
@@ -284,7 +284,7 @@ def closed_loop(
     n_terms: int = 8,
     n_modes: int = 6,
     model: str = "shearable",
-    n_gauss: int = 3,
+    n_gauss: int = 2,
     check: bool = True,
 ) -> ClosedLoop:
     """Closed-loop eigenvalues, damped frequencies and damping factors of an adaptive beam.

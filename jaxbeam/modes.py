@@ -129,13 +129,13 @@ def _modes(beam: Beam, n_terms: int, model: str, n_gauss: int) -> Modes:
     )
 
 
-def matrices(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 3):
+def matrices(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2):
     """Galerkin mass and stiffness matrices ``(M, K)`` of a beam (eqs 3.36–3.37)."""
     sec = section_properties(beam.points, beam.walls, n_gauss=n_gauss)
     return assemble(sec.a, sec.mu, beam.length, model, n_terms)
 
 
-def modes(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 3) -> Modes:
+def modes(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2) -> Modes:
     """Natural frequencies and modes of a clamped-free thin-walled beam.
 
     Args:

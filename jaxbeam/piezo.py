@@ -444,7 +444,7 @@ def _signed_linear_integral(c0, c1, f0, f1, ell):
 
 
 def channel_coefficients(
-    beam: Beam, layout: PiezoLayout, *, n_gauss: int = 3, section: SectionProperties | None = None
+    beam: Beam, layout: PiezoLayout, *, n_gauss: int = 2, section: SectionProperties | None = None
 ) -> ChannelCoefficients:
     """C11, C22 and the actuator/sensor coefficients of a layout on a (host) beam.
 

@@ -118,7 +118,7 @@ def undamped_modal_inputs(K: jax.Array, M: jax.Array, F: jax.Array) -> tuple[jax
 
 
 def modal_inputs(
-    beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 3
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 2
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Design → (ω² ascending (N,), ΦᵀF (N, 2), (C11, C22)) of the adaptive beam, the inputs of the reduction.
 
@@ -256,7 +256,7 @@ def reduced_closed_loop_of_system(
 
 def reduced_closed_loop_of_design(
     beam: Beam, layout: PiezoLayout, g: Gains, *, n_terms: int = 8, n_modes: int = DEFAULT_N_MODES,
-    n_keep: int = 6, n_static: int = DEFAULT_N_STATIC, model: str = "shearable", n_gauss: int = 3,
+    n_keep: int = 6, n_static: int = DEFAULT_N_STATIC, model: str = "shearable", n_gauss: int = 2,
 ) -> ReducedClosedLoop:
     """Design → reduced closed loop (:func:`modal_inputs`, then :func:`reduced_closed_loop_of_modes`):
     the traceable body of :func:`reduced_closed_loop`, for users' own ``jit``/``vmap``/``grad`` (validate
@@ -283,7 +283,7 @@ def reduced_closed_loop(
     n_keep: int = 6,
     n_static: int = DEFAULT_N_STATIC,
     model: str = "shearable",
-    n_gauss: int = 3,
+    n_gauss: int = 2,
     check: bool = True,
 ) -> ReducedClosedLoop:
     """Closed-loop damping and damped frequencies from the reduced (2m + 4p)-state system.

@@ -268,14 +268,15 @@ def _velocity_maps(x, y, cx, cy, Fw, rt):
     return st(H0), st(H1)
 
 
-def section_properties(points, walls, *, n_gauss: int = 3) -> SectionProperties:
+def section_properties(points, walls, *, n_gauss: int = 2) -> SectionProperties:
     """All a_ij (Table A.2), b_i (Table A.1), μ, Ω, β, ψ and F_w of a closed single-cell section.
 
     Args:
         points: (V, 2) counter-clockwise mid-line vertices, m.
         walls: one :class:`~jaxbeam.laminate.Laminate` for every wall (CUS: the same laminate in each wall's
             own (s, z, n) frame) or a sequence of V laminates, wall i running from vertex i to i + 1.
-        n_gauss: Gauss points per wall (static; ≥ 2 is exact).
+        n_gauss: Gauss points per wall (static). Every integrand is at most quadratic in s on a straight
+            wall, so the default 2 is exact (more points change results only by rounding).
 
     Differentiable in the points and every laminate leaf; vmappable over designs.
     """
@@ -345,7 +346,7 @@ def section_properties(points, walls, *, n_gauss: int = 3) -> SectionProperties:
     )
 
 
-def check_section(points, walls, n_gauss: int = 3) -> None:
+def check_section(points, walls, n_gauss: int = 2) -> None:
     """All checks :func:`section_properties` needs, on concrete inputs."""
     require_int_at_least("n_gauss", n_gauss, 1)
     check_polygon(points)
