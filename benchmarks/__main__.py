@@ -408,7 +408,7 @@ def run(cfg: dict) -> dict:
         t = interleaved({"forward": (fns["forward"], (x,)), "matrices": (fns["matrices"], (x,)),
                          "undamped": (fns["undamped"], (x,)), "state_matrix": (fns["state_matrix"], (x,)),
                          "small_eigvals": (fns["small_eigvals"], (S,)), "bound": (fns["bound"], (A,))},
-                        max(2, reps - 2))
+                        reps + 2)  # parts are differences of medians: more repeats than elsewhere
         res["profile"] = dict(
             batch=Bp, forward_s=t["forward"], assembly_s=t["matrices"], eigh_s=t["bound"],
             projections_s=max(0.0, t["undamped"] - t["matrices"] - t["bound"]),
