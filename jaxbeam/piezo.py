@@ -460,7 +460,11 @@ def channel_coefficients(
     ell = jnp.sqrt(jnp.sum(d * d, axis=1))
     cx, cy = d[:, 0] / ell, d[:, 1] / ell
     L = beam.length
-    ls_all = wall_stiffness(walls, len(walls))  # every wall's A, B once (batched), shared by both channels
+    # every wall's A, B once, shared by both channels; for a uniform (CUS) layout the one shared laminate of
+    # adaptive_beam, exactly as section_properties evaluates it (XLA then computes it once for both)
+    shared = adaptive_beam(beam, layout).walls
+    ls_all = wall_stiffness(shared, len(walls))
+    wall_laminate = (lambda w: shared) if isinstance(shared, Laminate) else (lambda w: walls[w])  # noqa: E731
     c, cm, cs, ha, present = [], [], [], [], []
     for ch in CHANNELS:
         lay = layout.layer(ch)
@@ -473,8 +477,8 @@ def channel_coefficients(
         A_w, B_w = ls_all.A[wi], ls_all.B[wi]
         hoop = A_w[:, 0, 1] / A_w[:, 0, 0]  # A12/A11
         b12 = B_w[:, 0, 1] / A_w[:, 0, 0]  # B12/A11
-        n_lo = jnp.stack([ply_interfaces(walls[w])[index[w][ch]] for w in ws])
-        n_hi = jnp.stack([ply_interfaces(walls[w])[index[w][ch] + 1] for w in ws])
+        n_lo = jnp.stack([ply_interfaces(wall_laminate(w))[index[w][ch]] for w in ws])
+        n_hi = jnp.stack([ply_interfaces(wall_laminate(w))[index[w][ch] + 1] for w in ws])
         h = n_hi - n_lo
         nm = 0.5 * (n_lo + n_hi)
         e31 = lay.material.e31
