@@ -21,6 +21,7 @@ from jaxbeam.piezo import piezo_layer, piezo_layout
 from jaxbeam.reduced import (
     modal_inputs,
     reduced_closed_loop,
+    reduced_closed_loop_of_design,
     reduced_closed_loop_of_system,
     undamped_modal_inputs,
 )
@@ -118,28 +119,36 @@ def test_cholesky_inverse_and_its_derivative():
     check_grads(cholesky_inverse, (K,), order=1, modes=("fwd", "rev"))
 
 
-def _objective(n_terms=6):
-    """Sum of the first two damping factors (symmetric in a degenerate pair) of the diamond vs ply angle and K_v."""
+def _objective(path: str, n_terms=6):
+    """Sum of the first two damping factors (symmetric in a degenerate pair) of the diamond vs ply angle,
+    K_v and the piezo thickness, through the K-factor path (given M, K) or the design path (mass-normal
+    form, :func:`~jaxbeam.reduced.reduced_closed_loop_of_design`)."""
 
     def f(p):
         beam = jaxbeam.diamond_wing(p[0])
-        sys = adaptive_system(beam, LAYOUT, n_terms=n_terms)
+        lay = LAYOUT.with_thickness(p[2])
         g = gains(0.0, 0.0).replace(kv=jnp.stack([p[1], p[1]]))
-        return jnp.sum(reduced_closed_loop_of_system(sys, g, n_modes=8, n_keep=2, n_static=2).damping)
+        if path == "system":
+            sys = adaptive_system(beam, lay, n_terms=n_terms)
+            red = reduced_closed_loop_of_system(sys, g, n_modes=8, n_keep=2, n_static=2)
+        else:
+            red = reduced_closed_loop_of_design(beam, lay, g, n_terms=n_terms, n_modes=4, n_keep=2, n_static=3)
+        return jnp.sum(red.damping)
 
     return jax.jit(f), jax.jit(jax.grad(f))
 
 
-def test_gradient_matches_finite_differences_and_is_finite_at_the_diamond():
-    f, df = _objective()
-    p = jnp.array([30.0, 0.05])  # the diamond: exact double frequencies at every angle
+@pytest.mark.parametrize("path", ["system", "design"])
+def test_gradient_matches_finite_differences_and_is_finite_at_the_diamond(path):
+    f, df = _objective(path)
+    p = jnp.array([30.0, 0.05, 1e-3])  # the diamond: exact double frequencies at every angle
     g = np.asarray(df(p))
     assert np.all(np.isfinite(g))
-    for i, h in ((0, 1e-3), (1, 1e-6)):
-        e = np.zeros(2)
+    for i, h in ((0, 1e-3), (1, 1e-6), (2, 1e-7)):
+        e = np.zeros(3)
         e[i] = h
         fd = (float(f(p + e)) - float(f(p - e))) / (2 * h)
-        assert abs(g[i] - fd) <= 1e-5 * max(abs(fd), 1e-3), (i, g[i], fd)
+        assert abs(g[i] - fd) <= 1e-5 * abs(fd), (i, g[i], fd)
 
 
 def test_bad_sizes_raise():
