@@ -289,7 +289,10 @@ def reduced_closed_loop(
     """Closed-loop damping and damped frequencies from the reduced (2m + 4p)-state system.
 
     A fast option to :func:`~jaxbeam.closed_loop.closed_loop` (the full 2N-state reference), same
-    arguments and selection order, except:
+    arguments and selection order (modes at or above the truncation frequency ω_{m+1} rank last). The
+    undamped step uses the mass-normal form for the shearable model (:func:`modal_inputs`). For batches,
+    ``jax.vmap`` :func:`reduced_closed_loop_of_design` inside your own ``jax.jit`` after
+    :func:`~jaxbeam.closed_loop.check_design` on one concrete design. Differences in the arguments:
 
     Args:
         n_modes: **retained undamped modes m** (static), 1 ≤ m ≤ N − 2p, N = 4·n_terms for the shearable
