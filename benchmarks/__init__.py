@@ -21,11 +21,14 @@ import jaxbeam  # noqa: F401  (float64 and PJRT_NPROC=1, before any computation)
 from jaxbeam.beam import Beam
 from jaxbeam.closed_loop import Gains, adaptive_system, closed_loop_of_system
 from jaxbeam.examples import uniform_laminate
-from jaxbeam.galerkin import mass_normal_form
 from jaxbeam.materials import GRAPHITE_EPOXY_TABLE_3_1
-from jaxbeam.piezo import adaptive_beam, channel_coefficients, piezo_layer, piezo_layout, tip_rotation_vectors
-from jaxbeam.reduced import _state_matrix, modal_inputs, reduced_closed_loop_of_modes, reduced_modes
-from jaxbeam.section import section_properties
+from jaxbeam.piezo import piezo_layer, piezo_layout
+from jaxbeam.reduced import (
+    mass_normal_system,
+    modal_inputs,
+    reduced_closed_loop_of_modes,
+    reduced_state_matrix_of_modes,
+)
 
 VARIABLES = ("ply_angle_deg", "kv_s", "width_m", "depth_m", "length_m", "thickness_m")
 #: sampling ranges. θ ≤ 50°: with the default sensor (eq 4.23, span strain only) C11, C22 change sign
@@ -101,14 +104,9 @@ def objective_one(x, n_terms: int, n_modes: int, n_static: int):
 
 
 def matrices_one(x, n_terms: int):
-    """Design → the mass-normal form K̃ (:func:`jaxbeam.galerkin.mass_normal_form`), its transformed tip
-    rotation vectors and (C11, C22): everything the forward path computes before the eigensolve."""
-    beam, _ = design(x)
-    ab = adaptive_beam(beam, LAYOUT)
-    sec = section_properties(ab.points, ab.walls)
-    F = tip_rotation_vectors("shearable", n_terms, beam.length)
-    Kt, Ft = mass_normal_form(sec.a, sec.mu, ab.length, "shearable", n_terms, F)
-    return Kt, Ft, channel_coefficients(beam, LAYOUT, section=sec).c
+    """Design → K̃, S⁻¹F, (C11, C22) (:func:`jaxbeam.reduced.mass_normal_system`): everything the forward
+    path computes before the eigensolve."""
+    return mass_normal_system(design(x)[0], LAYOUT, n_terms=n_terms)
 
 
 def standard_form_one(x, n_terms: int):
@@ -118,9 +116,7 @@ def standard_form_one(x, n_terms: int):
 
 def _reduced_state_matrix(x, n_terms, n_modes, n_static):
     beam, g = design(x)
-    lam, B, c = modal_inputs(beam, LAYOUT, n_terms=n_terms)
-    Om, Bt, _ = reduced_modes(lam, B, n_modes, n_static)
-    return _state_matrix(Om, Bt, c, g)
+    return reduced_state_matrix_of_modes(*modal_inputs(beam, LAYOUT, n_terms=n_terms), g, n_modes, n_static)[0]
 
 
 #: batches larger than this are evaluated in chunks of this size inside the compiled function

@@ -27,10 +27,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import pickle
 import platform
 import resource
-import struct
 import subprocess
 import sys
 import time
@@ -49,6 +47,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from benchmarks import baseline_numpy  # noqa: E402
+from optimize._worker import read_message, write_message  # noqa: E402  (the sweep workers' framing)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -137,27 +136,13 @@ def peak_rss_mib() -> float:
 # --- worker processes ----------------------------------------------------------------------------------
 
 
-def _write(stream, obj):
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    stream.write(struct.pack(">Q", len(data)) + data)
-    stream.flush()
-
-
-def _read(stream):
-    head = stream.read(8)
-    if len(head) < 8:
-        return None
-    (size,) = struct.unpack(">Q", head)
-    return pickle.loads(stream.read(size))
-
-
 def worker_main() -> None:
     """``python -m benchmarks --worker``: compile once, then answer timed-run and sweep requests."""
     stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
     sys.stdout = sys.stderr
     state = {}
     while True:
-        msg = _read(stdin)
+        msg = read_message(stdin)
         if msg is None:
             return
         op, kw = msg
@@ -190,9 +175,9 @@ def worker_main() -> None:
                 reply = _sweep(state["fns"]["forward"], kw["n"], kw["chunk"], kw["seed"])
             else:
                 raise ValueError(f"unknown op {op!r}")
-            _write(stdout, ("ok", reply))
+            write_message(stdout, ("ok", reply))
         except Exception as err:  # reported to the parent
-            _write(stdout, ("error", f"{type(err).__name__}: {err}"))
+            write_message(stdout, ("error", f"{type(err).__name__}: {err}"))
 
 
 def _sweep(forward, n: int, chunk: int, seed: int) -> dict:
@@ -230,11 +215,11 @@ class Workers:
 
         t0 = time.perf_counter()
         for p, kw in zip(self.procs, kws):
-            _write(p.stdin, (op, kw))
+            write_message(p.stdin, (op, kw))
         replies: list = [None] * len(self.procs)
 
         def recv(i):
-            replies[i] = _read(self.procs[i].stdout)
+            replies[i] = read_message(self.procs[i].stdout)
 
         threads = [threading.Thread(target=recv, args=(i,), daemon=True) for i in range(len(self.procs))]
         for t in threads:

@@ -48,8 +48,9 @@ import numpy as np
 
 from ._validation import require_finite, require_int_at_least, require_nonnegative
 from .beam import Beam, check_beam
-from .eigen import generalized_eigh
+from .eigen import cluster_ids, generalized_eigh
 from .galerkin import assemble, get_model
+from .modes import _field_group_masks, share_out_labels
 from .piezo import (
     CHANNELS,
     ChannelCoefficients,
@@ -159,17 +160,31 @@ def check_design(beam: Beam, layout: PiezoLayout, n_terms: int = 8, model: str =
 # --- eigenvalues ---------------------------------------------------------------------------------------
 
 
-def modal_state_matrix(sys: AdaptiveSystem, g: Gains) -> jax.Array:
-    """The balanced closed-loop state matrix A_z (2N×2N), similar to eq 4.38's A."""
-    lam, Phi = generalized_eigh(sys.K, sys.M)
-    Om = jnp.sqrt(lam)
-    B = Phi.T @ sys.F  # modal tip rotations (N×2)
-    P = (B * (g.kp * sys.c)[None, :]) @ B.T
-    D = (B * (g.kv * sys.c)[None, :]) @ B.T
-    N = Om.shape[0]
-    top = jnp.concatenate([jnp.zeros((N, N)), jnp.diag(Om)], axis=1)
+def balanced_state_matrix(Om: jax.Array, B: jax.Array, c: jax.Array, g: Gains) -> jax.Array:
+    """The balanced closed-loop state matrix of a modal system, z = (Ω η, η̇), 2n×2n:
+
+    A = [[0, Ω], [−Ω − P Ω⁻¹, −D]],  P = B diag(K_p C) Bᵀ,  D = B diag(K_v C) Bᵀ,
+
+    with Ω (n,) the modal frequencies (rad/s), B (n, 2) the modal tip rotations and C = (C11, C22).
+    """
+    P = (B * (g.kp * c)[None, :]) @ B.T
+    D = (B * (g.kv * c)[None, :]) @ B.T
+    n = Om.shape[0]
+    top = jnp.concatenate([jnp.zeros((n, n)), jnp.diag(Om)], axis=1)
     bot = jnp.concatenate([-jnp.diag(Om) - P / Om[None, :], -D], axis=1)
     return jnp.concatenate([top, bot], axis=0)
+
+
+def _modal(sys: AdaptiveSystem) -> tuple[jax.Array, jax.Array]:
+    """Natural frequencies Ω (rad/s, ascending) and modal tip rotations ΦᵀF of the adaptive beam."""
+    lam, Phi = generalized_eigh(sys.K, sys.M)
+    return jnp.sqrt(lam), Phi.T @ sys.F
+
+
+def modal_state_matrix(sys: AdaptiveSystem, g: Gains) -> jax.Array:
+    """The balanced closed-loop state matrix A_z (2N×2N), similar to eq 4.38's A
+    (:func:`balanced_state_matrix` of all N modes)."""
+    return balanced_state_matrix(*_modal(sys), sys.c, g)
 
 
 def physical_state_matrix(sys: AdaptiveSystem, g: Gains) -> jax.Array:
@@ -181,15 +196,12 @@ def physical_state_matrix(sys: AdaptiveSystem, g: Gains) -> jax.Array:
     return jnp.block([[jnp.zeros((N, N)), jnp.eye(N)], [-Minv @ Kh, -Minv @ Dm]])
 
 
-def select_modes(lam: jax.Array, n_modes: int, cutoff=None) -> tuple[jax.Array, jax.Array]:
-    """The first ``n_modes`` modes of an eigenvalue set (any order): oscillatory eigenvalues (im > 0) by
-    ascending natural frequency |λ|, then real ones by ascending |λ|. Returns (λ (n_modes,), oscillatory
-    mask).
+def select_indices(lam: jax.Array, n_modes: int, cutoff=None) -> jax.Array:
+    """Positions of the first ``n_modes`` modes of an eigenvalue set (any order): oscillatory eigenvalues
+    (im > 0) by ascending natural frequency |λ|, then real ones by ascending |λ|, conjugates last.
 
     ``cutoff`` (rad/s, optional): eigenvalues with |λ| ≥ cutoff rank after all others (a reduced model
     resolves only the closed-loop modes below its truncation frequency; see :mod:`jaxbeam.reduced`).
-
-    Selection is by a key, never by LAPACK position; gradients flow through the gathered values.
     """
     im = jnp.imag(lam)
     osc = im > 0
@@ -198,8 +210,17 @@ def select_modes(lam: jax.Array, n_modes: int, cutoff=None) -> tuple[jax.Array, 
     if cutoff is not None:
         group = jnp.where(jnp.abs(lam) < cutoff, group, 3)
     secondary = jnp.where(group < 2, jnp.abs(lam), 0.0)
-    idx = jnp.lexsort((secondary, group))[:n_modes]
-    return lam[idx], osc[idx]
+    return jnp.lexsort((secondary, group))[:n_modes]
+
+
+def select_modes(lam: jax.Array, n_modes: int, cutoff=None) -> tuple[jax.Array, jax.Array]:
+    """The first ``n_modes`` modes of an eigenvalue set in :func:`select_indices` order. Returns
+    (λ (n_modes,), oscillatory mask).
+
+    Selection is by a key, never by LAPACK position; gradients flow through the gathered values.
+    """
+    idx = select_indices(lam, n_modes, cutoff)
+    return lam[idx], jnp.imag(lam)[idx] > 0
 
 
 def _safe_abs(lam):
@@ -266,8 +287,9 @@ def eigen_summary(A: jax.Array, n_modes: int, cutoff=None) -> dict[str, jax.Arra
 
 def closed_loop_of_system(sys: AdaptiveSystem, g: Gains, n_modes: int = 6) -> ClosedLoop:
     """Closed-loop eigen-analysis of an assembled :class:`AdaptiveSystem` (jit/vmap/grad-able)."""
-    w_open = jnp.sqrt(generalized_eigh(sys.K, sys.M)[0])
-    return ClosedLoop(**eigen_summary(modal_state_matrix(sys, g), n_modes), c=sys.c, open_loop_frequencies=w_open)
+    Om, B = _modal(sys)  # one eigensolve for the state matrix and the open-loop frequencies
+    A = balanced_state_matrix(Om, B, sys.c, g)
+    return ClosedLoop(**eigen_summary(A, n_modes), c=sys.c, open_loop_frequencies=Om)
 
 
 @partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_gauss"))
@@ -313,9 +335,6 @@ def mode_labels(sys: AdaptiveSystem, g: Gains, n_modes: int, model: str = "shear
     chordwise, …) holding most of its energy, from the closed-loop eigenvector's open-loop modal content
     and the open-loop modes' kinetic-energy shares. Degenerate pairs are shared out as in
     :meth:`~jaxbeam.modes.Modes.labels` (one flapwise, one chordwise for the diamond). Numpy."""
-    from .eigen import cluster_ids
-    from .modes import _field_group_masks
-
     spec = get_model(model)
     N = sys.M.shape[0]
     n_terms = N // len(spec.fields)
@@ -323,26 +342,10 @@ def mode_labels(sys: AdaptiveSystem, g: Gains, n_modes: int, model: str = "shear
     masks = _field_group_masks(model, n_terms)
     open_shares = np.einsum("gi,ir,ir->rg", masks, Phi, np.asarray(sys.M) @ Phi)
     w, V = np.linalg.eig(np.asarray(modal_state_matrix(sys, g)))
-    osc = np.flatnonzero(w.imag > 0)
-    real = np.flatnonzero(w.imag == 0)
-    order = list(osc[np.argsort(w.imag[osc])]) + list(real[np.argsort(np.abs(w.real[real]))])
-    order = order[:n_modes]
+    order = np.asarray(select_indices(jnp.asarray(w), n_modes))
     weights = np.abs(V[:N, order]) ** 2 + np.abs(V[N:, order]) ** 2
     shares = (weights / weights.sum(axis=0)).T @ open_shares  # (n_modes, groups)
-    groups = spec.groups
-    ids = cluster_ids(np.abs(w[order]), 1e-8)
-    out = [""] * len(order)
-    for c in np.unique(ids):
-        members = np.flatnonzero(ids == c)
-        totals = shares[members].sum(axis=0)
-        rank = np.argsort(-totals)
-        names: list[str] = []
-        for k in rank:
-            names += [groups[k]] * int(round(totals[k]))
-        names = (names + [groups[rank[0]]] * len(members))[: len(members)]
-        for m, name in zip(members, names):
-            out[m] = name
-    return out
+    return share_out_labels(cluster_ids(np.abs(w[order]), 1e-8), shares, spec.groups)
 
 
 # --- reference problems: K_p → ∞ and divergence --------------------------------------------------------
@@ -441,7 +444,7 @@ def track_modes(As: np.ndarray, n_track: int) -> tuple[np.ndarray, np.ndarray]:
     G = As.shape[0]
     lam0, V0 = np.linalg.eig(As[0])
     osc = np.flatnonzero(lam0.imag > 0)
-    start = osc[np.argsort(lam0.imag[osc])][:n_track]
+    start = osc[np.argsort(np.abs(lam0[osc]))][:n_track]  # by natural frequency, as select_modes
     lam_prev, V_prev = lam0, V0 / np.linalg.norm(V0, axis=0)
     follow = start.copy()  # index into the previous step's eigen-list of each tracked mode
     out = np.empty((G, len(start)), complex)
@@ -510,7 +513,7 @@ def gain_sweep(
 
 __all__ = [
     "Gains", "gains", "check_gains", "AdaptiveSystem", "adaptive_system", "check_design",
-    "modal_state_matrix", "physical_state_matrix", "select_modes", "damping_factor", "ClosedLoop",
+    "balanced_state_matrix", "modal_state_matrix", "physical_state_matrix", "select_indices", "select_modes", "damping_factor", "ClosedLoop",
     "closed_loop", "closed_loop_of_system", "mode_labels", "clamped_tip_rotation_frequencies", "tip_flexibility",
     "divergence_gain", "SweepResult", "gain_sweep", "track_modes",
 ]

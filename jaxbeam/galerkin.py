@@ -239,9 +239,9 @@ def has_kronecker_mass(model: str | ModelSpec) -> bool:
 def _mass_normal_operators(model: ModelSpec, n: int):
     """Precomputed blocks of K in the G₀-orthonormal basis (T = chol(G₀)⁻¹, each block T G Tᵀ).
 
-    Returns ``(terms, blocks, T, field_velocity)``: ``terms`` (R, 5) int rows (c, i, j, a, b) — power
-    L^{1−c}, strain pair (i, j) of the model's strain list, field blocks (a, b) — with a nonzero n×n block,
-    ``blocks`` (R, n·n) those blocks, and the velocity index of each field.
+    Returns ``(terms, blocks, T, strain_idx, field_velocity)``: ``terms`` (R, 5) int rows (c, i, j, a, b)
+    — power L^{1−c}, strain pair (i, j) of the model's strain list ``strain_idx``, field blocks (a, b) —
+    with a nonzero n×n block, ``blocks`` (R, n·n) those blocks, and the velocity index of each field.
     """
     GK, GM, sidx, vidx = _operators(model, n)
     G0 = GM[0, 0, 0, :n, :n]
@@ -254,7 +254,7 @@ def _mass_normal_operators(model: ModelSpec, n: int):
             terms.append((c, i, j, a, b))
             blocks.append((T @ blk @ T.T).reshape(-1))
     field_velocity = {f: v for v, f, _, _ in model.velocities}
-    return np.array(terms), np.stack(blocks), T, tuple(field_velocity[f] for f in model.field_names)
+    return np.array(terms), np.stack(blocks), T, sidx, tuple(field_velocity[f] for f in model.field_names)
 
 
 def mass_normal_form(a: jax.Array, mu: jax.Array, length, model: str | ModelSpec, n_terms: int, vectors: jax.Array):
@@ -290,8 +290,7 @@ def mass_normal_form(a: jax.Array, mu: jax.Array, length, model: str | ModelSpec
     spec = get_model(model)
     if not has_kronecker_mass(spec):
         raise ValueError(f"model {spec.name!r} has no Kronecker mass matrix; use generalized_eigh")
-    terms, blocks, T, fv = _mass_normal_operators(spec, n_terms)
-    _, _, sidx, _ = _operators(spec, n_terms)
+    terms, blocks, T, sidx, fv = _mass_normal_operators(spec, n_terms)
     si, vi = np.array(sidx), np.array(fv)
     L = jnp.asarray(length, jnp.float64)
     c, i, j, fa, fb = terms.T

@@ -25,6 +25,27 @@ from .galerkin import FIELD_GROUP, assemble, basis_values, get_model
 from .section import section_properties
 
 
+def share_out_labels(ids: np.ndarray, shares: np.ndarray, groups: tuple[str, ...]) -> list[str]:
+    """A group label per mode from its energy shares (modes × groups, rows summing to 1) and its cluster id.
+
+    Within a degenerate cluster of size c the summed shares (which add to c) are shared out: the group with
+    the largest sum labels round(sum) modes, then the next, so a double frequency is labelled one flapwise
+    and one chordwise mode whatever rotation the eigensolver returned. Numpy.
+    """
+    out: list[str] = [""] * len(ids)
+    for c in np.unique(ids):
+        members = np.flatnonzero(ids == c)
+        totals = shares[members].sum(axis=0)
+        rank = np.argsort(-totals)
+        names: list[str] = []
+        for k in rank:
+            names += [groups[k]] * int(round(totals[k]))
+        names = (names + [groups[rank[0]]] * len(members))[: len(members)]
+        for m, name in zip(members, names):
+            out[m] = name
+    return out
+
+
 @partial(
     jax.tree_util.register_dataclass,
     data_fields=["frequencies", "eigenvalues", "vectors", "shares", "length"],
@@ -77,21 +98,7 @@ class Modes:
         with the largest sum labels round(sum) modes, then the next, so the diamond's double frequency is
         labelled one flapwise and one chordwise mode whatever rotation the eigensolver returned.
         """
-        ids = cluster_ids(np.asarray(self.frequencies), rtol)
-        sh = np.asarray(self.shares)
-        groups = self.groups
-        out: list[str] = [""] * len(ids)
-        for c in np.unique(ids):
-            members = np.flatnonzero(ids == c)
-            totals = sh[members].sum(axis=0)
-            order = np.argsort(-totals)
-            names: list[str] = []
-            for g in order:
-                names += [groups[g]] * int(round(totals[g]))
-            names = (names + [groups[order[0]]] * len(members))[: len(members)]
-            for m, name in zip(members, names):
-                out[m] = name
-        return out
+        return share_out_labels(cluster_ids(np.asarray(self.frequencies), rtol), np.asarray(self.shares), self.groups)
 
     def shapes(self, xi, derivative: int = 0) -> dict[str, jax.Array]:
         """Mode shapes along the span: field name → (N, len(xi)) values at ξ = z/L (m or rad).

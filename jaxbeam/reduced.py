@@ -25,7 +25,7 @@ column-normalised Ω_r^{-2k} G), R contributes M_RR = WᵀW, K_RR = WᵀΩ_r²W 
 The small problem K_RR y = ν M_RR y (its Cholesky inverse, :func:`~jaxbeam.eigen.eigh_safe`) gives 2p
 M-orthonormal pseudo-modes Y with frequencies √ν (above ω_m by the Rayleigh quotient). The reduced system
 is modal: frequencies Ω̃ = (Ω_m, √ν), tip-rotation participations B̃ = (Φ_mᵀF; YᵀWᵀG), and its closed-loop
-state matrix is the balanced one of :func:`~jaxbeam.closed_loop.modal_state_matrix` with 2m + 4p states.
+state matrix is the balanced one (:func:`~jaxbeam.closed_loop.balanced_state_matrix`) with 2m + 4p states.
 Modes are selected as :func:`~jaxbeam.closed_loop.closed_loop` does
 (:func:`~jaxbeam.closed_loop.select_modes`, by natural frequency |λ|), except that eigenvalues with
 |λ| ≥ ω_{m+1} (the first truncated frequency) rank last: the reduced model does not resolve them, and a
@@ -64,7 +64,6 @@ Dynamics*, 2nd ed., Wiley 2006, §14.6 (mode-acceleration / static correction); 
 
 from __future__ import annotations
 
-import dataclasses
 from functools import partial
 
 import jax
@@ -72,9 +71,18 @@ import jax.numpy as jnp
 
 from ._validation import require_int_at_least
 from .beam import Beam
-from .closed_loop import AdaptiveSystem, Gains, check_design, check_gains, eigen_summary
+from .closed_loop import (
+    AdaptiveSystem,
+    ClosedLoop,
+    Gains,
+    adaptive_system,
+    balanced_state_matrix,
+    check_design,
+    check_gains,
+    eigen_summary,
+)
 from .eigen import cholesky_inverse, eigh_safe
-from .galerkin import assemble, get_model, has_kronecker_mass, mass_normal_form
+from .galerkin import get_model, has_kronecker_mass, mass_normal_form
 from .piezo import PiezoLayout, adaptive_beam, channel_coefficients, tip_rotation_vectors
 from .section import section_properties
 
@@ -117,27 +125,36 @@ def undamped_modal_inputs(K: jax.Array, M: jax.Array, F: jax.Array) -> tuple[jax
     return lam, (Y.T @ (Li @ F)) * jnp.sqrt(lam)[:, None]
 
 
+def mass_normal_system(
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 2
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Design → (K̃ (N, N), S⁻¹F (N, 2), (C11, C22)): the adaptive beam's undamped problem in mass-normal
+    form (:func:`~jaxbeam.galerkin.mass_normal_form`; models with a Kronecker mass only), everything the
+    reduced loop computes before its eigensolve. One section evaluation serves K̃ and the channels."""
+    ab = adaptive_beam(beam, layout)
+    sec = section_properties(ab.points, ab.walls, n_gauss=n_gauss)
+    F = tip_rotation_vectors(model, n_terms, beam.length)
+    Kt, Ft = mass_normal_form(sec.a, sec.mu, ab.length, model, n_terms, F)
+    return Kt, Ft, channel_coefficients(beam, layout, n_gauss=n_gauss, section=sec).c
+
+
 def modal_inputs(
     beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 2
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Design → (ω² ascending (N,), ΦᵀF (N, 2), (C11, C22)) of the adaptive beam, the inputs of the reduction.
 
-    One section evaluation serves M, K and the channel coefficients. For models with a Kronecker mass
-    matrix (``"shearable"``) the undamped problem is solved in its mass-normal form
-    (:func:`~jaxbeam.galerkin.mass_normal_form`: no run-time Cholesky of the N×N matrices; frequencies to
-    ~3e-10 relative), otherwise by :func:`undamped_modal_inputs` (K-factor reduction).
+    For models with a Kronecker mass matrix (``"shearable"``) the undamped problem is solved in its
+    mass-normal form (:func:`mass_normal_system`: no run-time Cholesky of the N×N matrices; frequencies to
+    ~3e-10 relative), otherwise by :func:`undamped_modal_inputs` (K-factor reduction) on
+    :func:`~jaxbeam.closed_loop.adaptive_system`.
     """
-    ab = adaptive_beam(beam, layout)
-    sec = section_properties(ab.points, ab.walls, n_gauss=n_gauss)
-    F = tip_rotation_vectors(model, n_terms, beam.length)
-    c = channel_coefficients(beam, layout, n_gauss=n_gauss, section=sec).c
     if has_kronecker_mass(model):
-        Kt, Ft = mass_normal_form(sec.a, sec.mu, ab.length, model, n_terms, F)
+        Kt, Ft, c = mass_normal_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
         lam, Y = eigh_safe(Kt)
         return lam, Y.T @ Ft, c
-    M, K = assemble(sec.a, sec.mu, ab.length, model, n_terms)
-    lam, B = undamped_modal_inputs(K, M, F)
-    return lam, B, c
+    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
+    lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
+    return lam, B, sys.c
 
 
 def reduced_modes(
@@ -169,71 +186,35 @@ def reduced_modes(
     return Om, jnp.concatenate([Bm, Br], axis=0), jnp.sqrt(lam_r[0])
 
 
-def reduced_modal_system(
-    sys: AdaptiveSystem, n_modes: int = DEFAULT_N_MODES, n_static: int = DEFAULT_N_STATIC
+def reduced_state_matrix_of_modes(
+    lam: jax.Array, B: jax.Array, c: jax.Array, g: Gains, n_modes: int = DEFAULT_N_MODES,
+    n_static: int = DEFAULT_N_STATIC,
 ) -> tuple[jax.Array, jax.Array]:
-    """The reduced modal system (Ω̃, B̃) of an assembled system (:func:`reduced_modes` after the K-factor
-    reduction :func:`undamped_modal_inputs`)."""
-    Om, B, _ = reduced_modes(*undamped_modal_inputs(sys.K, sys.M, sys.F), n_modes, n_static)
-    return Om, B
+    """The balanced closed-loop state matrix of the reduced system, (2m + 4p)×(2m + 4p), from the undamped
+    modal inputs (ω², ΦᵀF, C), and the truncation frequency ω_{m+1} (rad/s).
 
-
-def _state_matrix(Om: jax.Array, B: jax.Array, c: jax.Array, g: Gains) -> jax.Array:
-    P = (B * (g.kp * c)[None, :]) @ B.T
-    D = (B * (g.kv * c)[None, :]) @ B.T
-    n = Om.shape[0]
-    top = jnp.concatenate([jnp.zeros((n, n)), jnp.diag(Om)], axis=1)
-    bot = jnp.concatenate([-jnp.diag(Om) - P / Om[None, :], -D], axis=1)
-    return jnp.concatenate([top, bot], axis=0)
+    Same form as :func:`~jaxbeam.closed_loop.modal_state_matrix` (:func:`~jaxbeam.closed_loop.balanced_state_matrix`)
+    with the reduced modal system (Ω̃, B̃) of :func:`reduced_modes`.
+    """
+    Om, Bt, cut = reduced_modes(lam, B, n_modes, n_static)
+    return balanced_state_matrix(Om, Bt, c, g), cut
 
 
 def reduced_state_matrix(sys: AdaptiveSystem, g: Gains, n_modes: int = DEFAULT_N_MODES, n_static: int = DEFAULT_N_STATIC) -> jax.Array:
-    """The balanced closed-loop state matrix of the reduced system, (2m + 4p)×(2m + 4p).
-
-    Same form as :func:`~jaxbeam.closed_loop.modal_state_matrix`, z = (Ω̃ η, η̇):
-    A = [[0, Ω̃], [−Ω̃ − P Ω̃⁻¹, −D]], P = B̃ diag(K_p C) B̃ᵀ, D = B̃ diag(K_v C) B̃ᵀ.
-    """
-    Om, B = reduced_modal_system(sys, n_modes, n_static)
-    return _state_matrix(Om, B, sys.c, g)
-
-
-@partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["eigenvalues", "oscillatory", "damping", "damped_frequencies", "all_eigenvalues",
-                 "max_real_part", "c"],
-    meta_fields=["n_modes"],
-)
-@dataclasses.dataclass(frozen=True)
-class ReducedClosedLoop:
-    """Result of :func:`reduced_closed_loop` (fields as :class:`~jaxbeam.closed_loop.ClosedLoop`).
-
-    Attributes:
-        eigenvalues: the first ``n_keep`` closed-loop eigenvalues λ = η + iω_d (complex, rad/s), selected
-            and ordered as :func:`~jaxbeam.closed_loop.select_modes` does.
-        oscillatory: mask, True where ω_d > 0.
-        damping: damping factors ξ = −η/|λ| (eq 4.45).
-        damped_frequencies: ω_d = Im λ, rad/s.
-        all_eigenvalues: all 2m + 4p eigenvalues of the reduced system, LAPACK order.
-        max_real_part: max Re λ over the reduced system, 1/s (> 0: unstable).
-        c: (C11, C22), N m/rad.
-        n_modes: retained undamped modes m (static).
-    """
-
-    eigenvalues: jax.Array
-    oscillatory: jax.Array
-    damping: jax.Array
-    damped_frequencies: jax.Array
-    all_eigenvalues: jax.Array
-    max_real_part: jax.Array
-    c: jax.Array
-    n_modes: int
+    """:func:`reduced_state_matrix_of_modes` of an assembled system (K-factor reduction)."""
+    lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
+    return reduced_state_matrix_of_modes(lam, B, sys.c, g, n_modes, n_static)[0]
 
 
 def reduced_closed_loop_of_modes(
     lam: jax.Array, B: jax.Array, c: jax.Array, g: Gains, *, n_modes: int = DEFAULT_N_MODES, n_keep: int = 6,
     n_static: int = DEFAULT_N_STATIC,
-) -> ReducedClosedLoop:
+) -> ClosedLoop:
     """Reduced closed-loop eigen-analysis from the undamped modal inputs (ω², ΦᵀF, C) (jit/vmap/grad-able).
+
+    Returns a :class:`~jaxbeam.closed_loop.ClosedLoop` like the full solution, except that
+    ``all_eigenvalues`` holds the 2m + 4p eigenvalues of the reduced system (``max_real_part`` and
+    ``stable`` refer to them); ``open_loop_frequencies`` are all N natural frequencies √ω².
 
     Closed-loop eigenvalues with |λ| at or above the truncation frequency ω_{m+1} rank after all others
     (``cutoff`` of :func:`~jaxbeam.closed_loop.select_modes`): the reduced model does not resolve them, and
@@ -241,14 +222,13 @@ def reduced_closed_loop_of_modes(
     selected ahead of the physical modes.
     """
     _check_sizes(lam.shape[-1], n_modes, n_keep, n_static)
-    Om, Bt, cut = reduced_modes(lam, B, n_modes, n_static)
-    A = _state_matrix(Om, Bt, c, g)
-    return ReducedClosedLoop(**eigen_summary(A, n_keep, cutoff=cut), c=c, n_modes=n_modes)
+    A, cut = reduced_state_matrix_of_modes(lam, B, c, g, n_modes, n_static)
+    return ClosedLoop(**eigen_summary(A, n_keep, cutoff=cut), c=c, open_loop_frequencies=jnp.sqrt(lam))
 
 
 def reduced_closed_loop_of_system(
     sys: AdaptiveSystem, g: Gains, *, n_modes: int = DEFAULT_N_MODES, n_keep: int = 6, n_static: int = DEFAULT_N_STATIC
-) -> ReducedClosedLoop:
+) -> ClosedLoop:
     """Reduced closed-loop eigen-analysis of an assembled system (K-factor reduction; jit/vmap/grad-able)."""
     lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
     return reduced_closed_loop_of_modes(lam, B, sys.c, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
@@ -257,7 +237,7 @@ def reduced_closed_loop_of_system(
 def reduced_closed_loop_of_design(
     beam: Beam, layout: PiezoLayout, g: Gains, *, n_terms: int = 8, n_modes: int = DEFAULT_N_MODES,
     n_keep: int = 6, n_static: int = DEFAULT_N_STATIC, model: str = "shearable", n_gauss: int = 2,
-) -> ReducedClosedLoop:
+) -> ClosedLoop:
     """Design → reduced closed loop (:func:`modal_inputs`, then :func:`reduced_closed_loop_of_modes`):
     the traceable body of :func:`reduced_closed_loop`, for users' own ``jit``/``vmap``/``grad`` (validate
     first with :func:`~jaxbeam.closed_loop.check_design`)."""
@@ -285,7 +265,7 @@ def reduced_closed_loop(
     model: str = "shearable",
     n_gauss: int = 2,
     check: bool = True,
-) -> ReducedClosedLoop:
+) -> ClosedLoop:
     """Closed-loop damping and damped frequencies from the reduced (2m + 4p)-state system.
 
     A fast option to :func:`~jaxbeam.closed_loop.closed_loop` (the full 2N-state reference), same
@@ -302,7 +282,7 @@ def reduced_closed_loop(
         n_static: static-correction orders p (static, ≥ 1), 2 vectors each; m + 2p ≤ N.
 
     Returns:
-        :class:`ReducedClosedLoop`.
+        :class:`~jaxbeam.closed_loop.ClosedLoop` (see :func:`reduced_closed_loop_of_modes`).
     """
     require_int_at_least("n_terms", n_terms, 1)
     N = len(get_model(model).fields) * n_terms
@@ -314,8 +294,8 @@ def reduced_closed_loop(
 
 
 __all__ = [
-    "DEFAULT_N_MODES", "DEFAULT_N_STATIC", "ReducedClosedLoop", "cholesky_inverse", "modal_inputs",
+    "DEFAULT_N_MODES", "DEFAULT_N_STATIC", "cholesky_inverse", "mass_normal_system", "modal_inputs",
     "undamped_modal_inputs", "reduced_closed_loop", "reduced_closed_loop_of_design",
-    "reduced_closed_loop_of_modes", "reduced_closed_loop_of_system", "reduced_modal_system", "reduced_modes",
-    "reduced_state_matrix",
+    "reduced_closed_loop_of_modes", "reduced_closed_loop_of_system", "reduced_modes", "reduced_state_matrix",
+    "reduced_state_matrix_of_modes",
 ]

@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._validation import require_finite
-from .closed_loop import AdaptiveSystem, Gains, adaptive_system, check_design, check_gains, gains
+from .closed_loop import AdaptiveSystem, Gains, adaptive_system, balanced_state_matrix, check_design, check_gains, gains
 from .eigen import generalized_eigh
 from .galerkin import basis_values, get_model
 from .lqr import LQRWeights, controllable_structure, lqr_of_system, lqr_weights
@@ -82,9 +82,8 @@ def _closed_loop_balanced(sys: AdaptiveSystem, law: str, g: Gains, lqr_gain):
     B = Phi.T @ sys.F
     kp = g.kp if law == "proportional" else jnp.zeros(2)
     kv = g.kv if law == "velocity" else jnp.zeros(2)
+    A = balanced_state_matrix(Om, B, sys.c, Gains(kp=kp, kv=kv))
     P = (B * (kp * sys.c)[None, :]) @ B.T
-    D = (B * (kv * sys.c)[None, :]) @ B.T
-    A = jnp.block([[jnp.zeros((N, N)), jnp.diag(Om)], [-jnp.diag(Om) - P / Om[None, :], -D]])
     if law == "lqr":
         Gq, Gv, _ = lqr_gain
         Bu = Phi.T @ sys.F[:, jnp.array(lqr_gain[2])]
