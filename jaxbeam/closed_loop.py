@@ -119,6 +119,7 @@ class AdaptiveSystem:
         c: (C11, C22), N m/rad; zero for a channel without a layer.
         coefficients: the :class:`~jaxbeam.piezo.ChannelCoefficients`.
         length: span L, m.
+        mass: total mass of host and piezo plies b1·L, kg.
     """
 
     M: jax.Array
@@ -127,6 +128,7 @@ class AdaptiveSystem:
     c: jax.Array
     coefficients: ChannelCoefficients
     length: jax.Array
+    mass: jax.Array
 
     @property
     def Kc(self) -> jax.Array:
@@ -144,7 +146,7 @@ def adaptive_system(
     M, K = assemble(sec.a, sec.mu, ab.length, model, n_terms)
     F = tip_rotation_vectors(model, n_terms, beam.length)
     cc = channel_coefficients(beam, layout, n_gauss=n_gauss, section=sec)
-    return AdaptiveSystem(M=M, K=K, F=F, c=cc.c, coefficients=cc, length=beam.length)
+    return AdaptiveSystem(M=M, K=K, F=F, c=cc.c, coefficients=cc, length=beam.length, mass=sec.b[0] * ab.length)
 
 
 def check_design(beam: Beam, layout: PiezoLayout, n_terms: int = 8, model: str = "shearable") -> None:

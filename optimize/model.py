@@ -31,11 +31,11 @@ import jax.numpy as jnp
 
 import jaxbeam
 from jaxbeam.beam import Beam, box_beam, diamond_beam
-from jaxbeam.closed_loop import Gains, closed_loop
+from jaxbeam.closed_loop import Gains, adaptive_system, closed_loop_of_system
 from jaxbeam.examples import BOX, DIAMOND, N_PLIES
 from jaxbeam.laminate import Laminate
 from jaxbeam.materials import get_material
-from jaxbeam.piezo import adaptive_beam, default_layout
+from jaxbeam.piezo import default_layout
 
 GEOMETRY = {"box-beam": BOX, "diamond-wing": DIAMOND}
 GEOMETRY_VARIABLES = ("ply_angle", "wall_thickness", "width", "depth", "length")
@@ -124,11 +124,11 @@ class WingModel:
             return {"frequencies": m.frequencies[:k], "mass": b.section().b[0] * b.length,
                     "mode_vectors": m.vectors[:, :k]}
         layout = self.layout(values)
-        cl = closed_loop(b, layout, self.gains(values), n_terms=self.n_terms, n_modes=k, check=False)
-        ab = adaptive_beam(b, layout)
+        sys = adaptive_system(b, layout, n_terms=self.n_terms)  # one section for M, K, C and the mass
+        cl = closed_loop_of_system(sys, self.gains(values), k)
         return {
             "frequencies": cl.open_loop_frequencies[:k],
-            "mass": ab.section().b[0] * b.length,
+            "mass": sys.mass,
             "damping": cl.damping,
             "damped_frequencies": cl.damped_frequencies,
             "max_real_part": cl.max_real_part,
