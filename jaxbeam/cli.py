@@ -34,11 +34,39 @@ def load_design_from_args(args):
     return load_design(args.design)
 
 
+def discretisation_from_args(args, design):
+    """The command line's ``--n-terms``/``--model``, else the design's ``[analysis]``, else the defaults."""
+    from .discretisation import Discretisation
+
+    base = design.analysis if design.analysis is not None else Discretisation()
+    return base.replace(n_terms=getattr(args, "n_terms", None), model=getattr(args, "model", None))
+
+
+def _cmd_variables(args) -> int:
+    from .parameters import parameters
+
+    d = load_design_from_args(args)
+    ps = parameters(d)
+    if args.json:
+        print(json.dumps([p.as_dict() for p in ps]))
+        return 0
+    print(f"{d.source}: {len(ps)} design variables (walls from 0, plies from 1 inner to outer)")
+    w = max(len(p.name) for p in ps)
+    for p in ps:
+        v = "(differs)" if p.value is None else f"{p.value:.8g}"
+        print(f"  {p.name:<{w}}  {p.unit:<7} {v:>14}  {p.description}")
+    return 0
+
+
 def _cmd_modes(args) -> int:
+    from .discretisation import warn_dropped
     from .modes import modes
 
     d = load_design_from_args(args)
-    m = modes(d.beam, n_terms=args.n_terms, model=args.model)
+    disc = discretisation_from_args(args, d)
+    args.n_terms, args.model = disc.n_terms, disc.model
+    warn_dropped(d.beam, disc.model, d.source)
+    m = modes(d.beam, n_terms=disc.n_terms, model=disc.model)
     f = np.asarray(m.frequencies)
     labels = m.labels()
     k = min(args.count, f.size)
@@ -114,14 +142,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("modes", help="natural frequencies and mode labels")
     _add_design_args(p)
-    p.add_argument("--n-terms", type=int, default=10, help="Galerkin terms per field (default 10)")
-    p.add_argument("--model", default="shearable", choices=["shearable", "unshearable", "extension-twist", "full"])
+    p.add_argument("--n-terms", type=int, default=None, help="Galerkin terms per field (default [analysis], else 10)")
+    p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"],
+                   help="Galerkin model (default [analysis], else shearable)")
     p.add_argument("--count", type=int, default=8, help="how many of the lowest modes to list (default 8)")
     p.set_defaults(func=_cmd_modes)
 
     p = sub.add_parser("section", help="cross-section constants a_ij, b_i, area, perimeter")
     _add_design_args(p)
     p.set_defaults(func=_cmd_section)
+
+    p = sub.add_parser("variables", help="every named design variable of a design (name, unit, value, description)")
+    _add_design_args(p)
+    p.set_defaults(func=_cmd_variables)
 
     p = sub.add_parser("validate", help="reproduce the published tables; non-zero exit if any value is out of tolerance")
     p.add_argument("--json", action="store_true")
@@ -137,6 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import warnings
+
+    warnings.formatwarning = lambda msg, cat, *a, **k: f"jaxbeam: warning: {msg}\n"
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "n_terms", 1) is not None and getattr(args, "n_terms", 1) < 1:

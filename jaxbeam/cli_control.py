@@ -22,13 +22,17 @@ def _add_design_args(p: argparse.ArgumentParser, *, many_angles: bool = False) -
         p.add_argument("--ply-angles", type=float, nargs="+", help="ply angles, deg (examples only)")
     else:
         p.add_argument("--ply-angle", type=float, help="ply angle, deg (examples only; default 0)")
-    p.add_argument("--n-terms", type=int, default=None, help="Galerkin terms per field (default [control] or 8)")
+    p.add_argument("--n-terms", type=int, default=None,
+                   help="Galerkin terms per field (default the design's [analysis], else [control], else 8)")
+    p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"],
+                   help="Galerkin model (default the design's [analysis] model, else shearable)")
     p.add_argument("--kp", type=float, default=None, help="proportional gain K_p (dimensionless)")
     p.add_argument("--kv", type=float, default=None, help="velocity gain K_v (s)")
 
 
 def _load(args, angle: float | None):
-    """(label, beam, layout, settings) of the requested design."""
+    """(label, beam, layout, settings, model) of the requested design; the discretisation comes from the
+    command line, else the design's ``[analysis]``, else ``[control] n_terms``."""
     from .closed_loop import gains
     from .control_design import ControlSettings
     from .design import example_design, load_design
@@ -52,21 +56,29 @@ def _load(args, angle: float | None):
     st = d.control if d.control is not None else ControlSettings(gains=gains(), lqr=lqr_weights())
     kp = st.gains.kp if args.kp is None else args.kp
     kv = st.gains.kv if args.kv is None else args.kv
-    st = ControlSettings(gains=gains(kp, kv), lqr=st.lqr, n_terms=args.n_terms or st.n_terms, n_modes=st.n_modes)
-    return label, d.beam, layout, st
+    an = d.analysis
+    n_terms = args.n_terms or (an.n_terms if an is not None else st.n_terms)
+    model = args.model or (an.model if an is not None else "shearable")
+    from .discretisation import warn_dropped
+
+    warn_dropped(d.beam, model, label)
+    st = ControlSettings(gains=gains(kp, kv), lqr=st.lqr, n_terms=n_terms, n_modes=st.n_modes)
+    return label, d.beam, layout, st, model
 
 
 def _cmd_closed_loop(args) -> int:
     from .closed_loop import adaptive_system, closed_loop, mode_labels
 
-    label, beam, layout, st = _load(args, args.ply_angle)
-    r = closed_loop(beam, layout, st.gains, n_terms=st.n_terms, n_modes=st.n_modes)
-    sys = adaptive_system(beam, layout, n_terms=st.n_terms)
-    labels = mode_labels(sys, st.gains, st.n_modes)
+    label, beam, layout, st, model = _load(args, args.ply_angle)
+    r = closed_loop(beam, layout, st.gains, n_terms=st.n_terms, n_modes=st.n_modes, model=model)
+    sys = adaptive_system(beam, layout, n_terms=st.n_terms, model=model)
+    labels = mode_labels(sys, st.gains, st.n_modes, model=model)
     osc = np.asarray(r.oscillatory)
     lam = np.asarray(r.eigenvalues)
     out = {
         "design": label,
+        "model": model,
+        "n_terms": st.n_terms,
         "kp": np.asarray(st.gains.kp).tolist(),
         "kv_s": np.asarray(st.gains.kv).tolist(),
         "c11": float(r.c[0]),
@@ -110,8 +122,8 @@ def _cmd_gain_sweep(args) -> int:
     angles = args.ply_angles if args.ply_angles else [None]
     sweeps, rows = {}, []
     for a in angles:
-        label, beam, layout, st = _load(args, a)
-        sys = adaptive_system(beam, layout, n_terms=st.n_terms)
+        label, beam, layout, st, model = _load(args, a)
+        sys = adaptive_system(beam, layout, n_terms=st.n_terms, model=model)
         s = gain_sweep(sys, args.gain, values, base=st.gains, n_track=args.modes)
         sweeps[0.0 if a is None else a] = s
         for k, gval in enumerate(s.gains):
@@ -132,7 +144,9 @@ def _cmd_response(args) -> int:
     from .plotting import response_figure
     from .response import impulse_response
 
-    label, beam, layout, st = _load(args, args.ply_angle)
+    label, beam, layout, st, model = _load(args, args.ply_angle)
+    if model != "shearable":
+        raise ValueError(f"response supports the shearable model only (the design asks for {model!r}); pass --model shearable")
     if not args.t_end > 0:
         raise ValueError(f"--t-end={args.t_end!r} s must be positive")
     if args.points < 2:

@@ -39,7 +39,7 @@ from .examples import BOX, DIAMOND, EXAMPLES, N_PLIES
 from .laminate import laminate
 from .materials import MATERIALS, Orthotropic, orthotropic
 
-_TOP = {"materials", "section", "laminate", "beam", "piezo", "control"}
+_TOP = {"materials", "section", "laminate", "beam", "piezo", "control", "analysis"}
 _MATERIAL_KEYS = ("E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho")
 _SECTION_KEYS = {"box": ("shape", "width", "depth"), "diamond": ("shape", "width", "depth"), "polygon": ("shape", "points")}
 _LAMINATE_KEYS = ("material", "angles_deg", "ply_thickness")
@@ -57,6 +57,22 @@ class Design:
     source: str
     piezo: Any = None
     control: Any = None
+    analysis: Any = None
+
+    @property
+    def shape(self) -> str:
+        """``"box"``, ``"diamond"`` or ``"polygon"``."""
+        return self.raw["section"]["shape"]
+
+    def raw_points(self):
+        """The mid-line vertices as built (m, counter-clockwise; box and diamond ones from width and depth)."""
+        return self.beam.points
+
+    def gains(self):
+        """The design's feedback gains (``[control]``, else zero)."""
+        from .closed_loop import gains
+
+        return self.control.gains if self.control is not None else gains()
 
 
 def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
@@ -87,17 +103,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
         raise ValueError(f"[section] shape = {shape!r} must be one of {sorted(_SECTION_KEYS)}")
     check_keys("section", sec, _SECTION_KEYS[shape])
 
-    lam_t = check_keys("laminate", data["laminate"], _LAMINATE_KEYS)
-    mat_name = lam_t["material"]
-    if not isinstance(mat_name, str) or mat_name not in materials:
-        raise ValueError(
-            f"[laminate] material = {mat_name!r} is neither a [materials.NAME] table nor built in; "
-            f"known: {sorted(materials)}"
-        )
-    angles = numbers("laminate", "angles_deg", lam_t["angles_deg"])
-    pt = lam_t["ply_thickness"]
-    thickness = numbers("laminate", "ply_thickness", pt) if isinstance(pt, list) else number("laminate", "ply_thickness", pt)
-    lam = laminate(angles, thickness, materials[mat_name])
+    lam = parse_laminate(data["laminate"], materials, _n_walls(sec))
 
     beam_t = check_keys("beam", data["beam"], _BEAM_KEYS)
     length = number("beam", "length", beam_t["length"])
@@ -122,7 +128,88 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
             piezo = control_design.parse_piezo(data["piezo"], materials)
         if "control" in data:
             control = control_design.parse_control(data["control"])
-    return Design(beam=b, raw=data, materials=materials, source=source, piezo=piezo, control=control)
+    analysis = None
+    if "analysis" in data:
+        from .discretisation import parse_analysis
+
+        analysis = parse_analysis(data["analysis"])
+    return Design(beam=b, raw=data, materials=materials, source=source, piezo=piezo, control=control, analysis=analysis)
+
+
+def _n_walls(sec: dict) -> int | None:
+    """Walls of the section table: 4 for box and diamond, one per vertex of a polygon (None if malformed)."""
+    if sec["shape"] in ("box", "diamond"):
+        return 4
+    pts = sec.get("points")
+    return len(pts) if isinstance(pts, list) else None
+
+
+def _per_wall(value) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(v, list) for v in value)
+
+
+def parse_laminate(table: dict, materials: dict[str, Orthotropic], n_walls: int | None):
+    """The ``[laminate]`` table: one CUS laminate, or one laminate per wall.
+
+    CUS (one list): ``angles_deg = [θ1, …, θn]`` (deg, inner to outer), ``ply_thickness`` one value or one
+    per ply (m), ``material`` one name. Per wall: ``angles_deg = [[…], [...], …]`` with one list per wall
+    (wall i from vertex i to i + 1, 0-based), ``ply_thickness`` one value for every ply, or one entry per wall
+    (a value, or a list with one value per ply of that wall), ``material`` one name or one per wall. A
+    ``material`` list with a CUS angle list also gives per-wall laminates (same angles, own materials).
+    """
+    lam_t = check_keys("laminate", table, _LAMINATE_KEYS)
+    mat_t = lam_t["material"]
+
+    def material(name, where):
+        if not isinstance(name, str) or name not in materials:
+            raise ValueError(
+                f"[laminate] material{where} = {name!r} is neither a [materials.NAME] table nor built in; "
+                f"known: {sorted(materials)}"
+            )
+        return materials[name]
+
+    ang_t, pt = lam_t["angles_deg"], lam_t["ply_thickness"]
+    per_wall = _per_wall(ang_t) or isinstance(mat_t, list)
+    if not per_wall:
+        angles = numbers("laminate", "angles_deg", ang_t)
+        thickness = numbers("laminate", "ply_thickness", pt) if isinstance(pt, list) else number("laminate", "ply_thickness", pt)
+        return laminate(angles, thickness, material(mat_t, ""))
+
+    if n_walls is None:
+        raise ValueError("[laminate] per-wall lay-ups need a valid [section]")
+    if _per_wall(ang_t):
+        if len(ang_t) != n_walls:
+            raise ValueError(
+                f"[laminate] angles_deg has {len(ang_t)} lay-ups for a section of {n_walls} walls; "
+                f"give one list (CUS) or one list per wall (wall i from vertex i to i + 1)"
+            )
+        wall_angles = [numbers("laminate", f"angles_deg[{i}]", a) for i, a in enumerate(ang_t)]
+    else:
+        wall_angles = [numbers("laminate", "angles_deg", ang_t)] * n_walls
+    if isinstance(mat_t, list):
+        if len(mat_t) != n_walls:
+            raise ValueError(f"[laminate] material has {len(mat_t)} names for a section of {n_walls} walls; give one or one per wall")
+        mats = [material(m, f"[{i}]") for i, m in enumerate(mat_t)]
+    else:
+        mats = [material(mat_t, "")] * n_walls
+    if isinstance(pt, list):
+        if len(pt) != n_walls:
+            raise ValueError(
+                f"[laminate] ply_thickness has {len(pt)} entries for a section of {n_walls} walls; with per-wall "
+                "lay-ups give one value, or one entry (a value or a list per ply) per wall"
+            )
+        wall_t = [
+            numbers("laminate", f"ply_thickness[{i}]", t) if isinstance(t, list) else number("laminate", f"ply_thickness[{i}]", t)
+            for i, t in enumerate(pt)
+        ]
+    else:
+        wall_t = [number("laminate", "ply_thickness", pt)] * n_walls
+    walls = []
+    for i, (a, t, m) in enumerate(zip(wall_angles, wall_t, mats)):
+        if isinstance(t, list) and len(t) != len(a):
+            raise ValueError(f"[laminate] ply_thickness[{i}] has {len(t)} values for the {len(a)} plies of wall {i}")
+        walls.append(laminate(a, t, m))
+    return tuple(walls)
 
 
 def load_design(path: str | Path) -> Design:
@@ -130,20 +217,37 @@ def load_design(path: str | Path) -> Design:
     return parse_design(read_toml(path), source=str(path))
 
 
-def example_raw(name: str, ply_angle_deg: float) -> dict[str, Any]:
-    """The DESIGN.toml dictionary of a built-in example (see :mod:`jaxbeam.examples`)."""
+def example_raw(
+    name: str, ply_angle_deg: float, *, n_plies: int = N_PLIES, material: str = "graphite-epoxy-table-3.1",
+    piezo: bool = False, piezo_thickness: float | None = None,
+) -> dict[str, Any]:
+    """The DESIGN.toml dictionary of a built-in example (see :mod:`jaxbeam.examples`): [θ]_n walls of a
+    built-in material and, with ``piezo``, the documented default layout
+    (:data:`jaxbeam.piezo.DEFAULT_LAYOUTS`; ``piezo_thickness`` overrides every layer's thickness, m)."""
     if name not in EXAMPLES:
         raise ValueError(f"unknown example {name!r}; choose one of {sorted(EXAMPLES)}")
     geo, shape = (BOX, "box") if name == "box-beam" else (DIAMOND, "diamond")
-    return {
+    raw = {
         "section": {"shape": shape, "width": geo["width"], "depth": geo["depth"]},
         "laminate": {
-            "material": "graphite-epoxy-table-3.1",
-            "angles_deg": [float(ply_angle_deg)] * N_PLIES,
-            "ply_thickness": geo["thickness"] / N_PLIES,
+            "material": material,
+            "angles_deg": [float(ply_angle_deg)] * n_plies,
+            "ply_thickness": geo["thickness"] / n_plies,
         },
         "beam": {"length": geo["length"]},
     }
+    if piezo:
+        from .piezo import CHANNELS, DEFAULT_LAYOUTS
+
+        spec = DEFAULT_LAYOUTS[name]
+        raw["piezo"] = {}
+        for ch in CHANNELS:
+            layer = {"material": "PZT-4", "position": "outer",
+                     "thickness": spec[ch]["thickness"] if piezo_thickness is None else float(piezo_thickness)}
+            if spec[ch]["walls"] is not None:
+                layer["walls"] = list(spec[ch]["walls"])
+            raw["piezo"][ch] = layer
+    return raw
 
 
 def example_design(name: str, ply_angle_deg: float = 0.0) -> Design:

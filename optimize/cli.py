@@ -22,10 +22,15 @@ def default_problem_path() -> Path:
 
 
 def run_optimize(args) -> int:
+    import time
+
+    from jaxbeam.provenance import provenance
+
     from .config import load_problem
     from .drivers import minimize_optax, minimize_scipy
     from .report import grid_objective, physical_objective, plot_convergence, plot_objective_map, write_report
 
+    t_run = time.perf_counter()
     path = Path(args.problem) if args.problem else default_problem_path()
     cfg = load_problem(path)
     prob, drv = cfg.problem, cfg.driver
@@ -37,18 +42,18 @@ def run_optimize(args) -> int:
     verbose = not args.quiet
     if kind == "scipy":
         res = minimize_scipy(prob, method, maxiter=drv.steps, verbose=verbose)
-        starts = None
+        entry = lambda r: {"x": r.x.tolist(), "objective": r.objective, "success": r.success,  # noqa: E731
+                           "iterations": r.iterations, "evaluations": r.evaluations, "wall_time_s": r.wall_time_s}
         if drv.n_starts > 1:
-            # multi-start for scipy: Latin-hypercube starts, best feasible result kept
-            starts = []
+            # multi-start for scipy: the initial design, then Latin-hypercube starts; best feasible result kept
+            starts = [entry(res)]
             for k, x0 in enumerate(prob.space.latin_hypercube(drv.n_starts - 1, seed=drv.seed)):
                 r = minimize_scipy(prob, method, x0=x0, maxiter=drv.steps)
-                starts.append({"x": r.x.tolist(), "objective": r.objective, "success": r.success})
-                _say(args, f"  start {k + 2}/{drv.n_starts}: objective {r.objective:.6g} at {np.round(r.x, 5).tolist()}"
-                     + ("" if r.success else f" ({r.message})"))
+                starts.append(entry(r))
+                _say(args, f"  start {k + 2}/{drv.n_starts}: objective {r.physical(r.objective):.6g} at "
+                     f"{np.round(r.x, 5).tolist()}" + ("" if r.success else f" ({r.message})"))
                 if r.success and (not res.success or r.objective < res.objective):
                     res = r
-            starts.insert(0, {"x": res.x.tolist(), "objective": res.objective, "success": res.success})
             res.starts = starts
     else:
         res = minimize_optax(prob, method, n_starts=drv.n_starts, steps=drv.steps, learning_rate=drv.learning_rate,
@@ -79,11 +84,38 @@ def run_optimize(args) -> int:
         if grid is not None:
             plot_objective_map(out / "objective_map.png", prob, axes, vals, viol, res, pts[k])
         _damping_plots(out, cfg, res, args)
-    rep = write_report(out, prob, res, grid=grid, title="jaxbeam optimize")
+    optimum = write_optimum(out / "optimum.toml", cfg, res)
+    extra = {
+        "problem_file": str(path),
+        "optimum_file": str(optimum),
+        "total_wall_time_s": time.perf_counter() - t_run,
+        "provenance": provenance("jaxbeam optimize", model=cfg.model.model, n_terms=cfg.model.n_terms,
+                                 design=cfg.model.source, problem=str(path)),
+    }
+    rep = write_report(out, prob, res, grid=grid, title="jaxbeam optimize", extra=extra)
     _say(args, f"optimum: {json.dumps(rep['design'])}; objective {rep['objective']:.6g} ({rep['sense']}), "
                f"initial {rep['initial_objective']:.6g}")
-    _say(args, f"wrote {out / 'report.json'}, {out / 'report.md'}" + ("" if args.no_plots else " and plots"))
+    _say(args, f"wrote {out / 'report.json'}, {out / 'report.md'}, {optimum}" + ("" if args.no_plots else " and plots"))
     return 0 if res.success else 1
+
+
+def write_optimum(path: Path, cfg, res) -> Path:
+    """``optimum.toml``: a complete DESIGN.toml of the optimum (fixed values and the optimum's variables
+    written in, with the discretisation it was optimized with), readable by every other command."""
+    import tomli_w
+
+    from jaxbeam.parameters import design_table
+
+    model = cfg.model
+    values = model.expand({**dict(cfg.problem.space.fixed), **res.design})
+    table = design_table(model._design(), values, analysis=model.discretisation)
+    order = ("materials", "section", "laminate", "beam", "piezo", "control", "analysis")
+    table = {k: table[k] for k in sorted(table, key=lambda k: order.index(k) if k in order else len(order))}
+    head = (f"# optimum of {cfg.source} ({res.driver}; {'success' if res.success else 'NOT successful'}): "
+            f"objective {res.physical(res.objective)!r}\n")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(head + tomli_w.dumps(table))
+    return path
 
 
 def _damping_plots(out: Path, cfg, res, args) -> None:
@@ -129,21 +161,34 @@ def run_sweep(args) -> int:
         from .plots import plot_sweep_1d
 
         plot_sweep_1d(out / "sweep.png", cfg.space.variables[0], cfg.samples[:, 0], res)
-    _say(args, f"wrote {out / 'sweep.csv'} and {out / 'sweep.npz'}")
+    from jaxbeam.provenance import provenance
+
+    meta = provenance("jaxbeam sweep", model=cfg.model.model, n_terms=cfg.model.n_terms, design=cfg.model.source,
+                      sweep=str(args.sweep), designs=int(cfg.samples.shape[0]), variables=list(cfg.space.names),
+                      units=[v.unit for v in cfg.space.variables], fixed=dict(cfg.space.fixed),
+                      outputs=list(cfg.output_keys), workers=workers, chunk=cfg.chunk)
+    (out / "sweep.json").write_text(json.dumps(meta, indent=2))
+    _say(args, f"wrote {out / 'sweep.csv'}, {out / 'sweep.npz'} and {out / 'sweep.json'}")
     return 0
 
 
 def run_sensitivity(args) -> int:
-    from jaxbeam.cli import load_design_from_args
+    from jaxbeam.cli import discretisation_from_args, load_design_from_args
+    from jaxbeam.provenance import provenance
 
     from .sensitivity import design_sensitivity
 
     d = load_design_from_args(args)
-    tab = design_sensitivity(d, n_terms=args.n_terms, n_modes=args.modes)
+    disc = discretisation_from_args(args, d)
+    tab = design_sensitivity(d, n_terms=disc.n_terms, n_modes=args.modes, model=disc.model,
+                             variables=args.variables)
+    what = "frequencies (rad/s)" + (", damping factors and damped frequencies" if d.piezo is not None else "")
     if args.json:
-        print(json.dumps(tab.as_dict()))
+        out = tab.as_dict()
+        out["provenance"] = provenance("jaxbeam sensitivity", model=disc.model, n_terms=disc.n_terms, design=d.source)
+        print(json.dumps(out))
     else:
-        print(f"{d.source}: sensitivities of the {args.modes} lowest frequencies (rad/s), n_terms = {args.n_terms}")
+        print(f"{d.source}: sensitivities of the {args.modes} lowest {what}; {disc.model} model, n_terms = {disc.n_terms}")
         print(tab.format())
     return 0
 
@@ -170,8 +215,11 @@ def register(sub) -> None:
     p.add_argument("design", nargs="?", help="DESIGN.toml")
     p.add_argument("--example", choices=["box-beam", "diamond-wing"])
     p.add_argument("--ply-angle", type=float, default=None, metavar="DEG")
-    p.add_argument("--n-terms", type=int, default=10)
+    p.add_argument("--n-terms", type=int, default=None, help="Galerkin terms per field (default [analysis], else 10)")
+    p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"])
     p.add_argument("--modes", type=int, default=4)
+    p.add_argument("--variables", nargs="+", metavar="NAME",
+                   help="variables to differentiate by (default every independent one; see `jaxbeam variables`)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run_sensitivity)
 

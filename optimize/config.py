@@ -58,27 +58,37 @@ SWEEP.toml::
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 
 from jaxbeam._toml import check_keys, integer, number, read_toml
+from jaxbeam.design import load_design
+from jaxbeam.galerkin import MODELS
+from jaxbeam.parameters import unit_of as _unit_of
 
 from . import objectives as obj
 from .drivers import Problem
 from .model import WingModel
 from .space import DesignSpace, Variable
 
-UNITS = {"ply_angle": "deg", "wall_thickness": "m", "width": "m", "depth": "m", "length": "m", "kp": "-", "kv": "s",
-         "kp_flap": "-", "kp_chord": "-", "kv_flap": "s", "kv_chord": "s", "piezo_thickness": "m"}
+
+def unit_of(name: str, model: WingModel | None = None) -> str:
+    """The unit of a variable name (a link's is its members')."""
+    return model.link_unit(name) if model is not None else _unit_of(name)
 
 
-def unit_of(name: str) -> str:
-    return "deg" if name.startswith("ply_angle") else UNITS.get(name, "")
+_MODEL_KEYS = ("base", "design", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies", "model")
 
 
-def parse_model(t: dict) -> WingModel:
-    t = check_keys("model", t, (), ("base", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies"))
+def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None) -> WingModel:
+    """``[model]``: ``base`` (a thesis wing) or ``design`` (a DESIGN.toml path, relative to the problem
+    file), the discretisation (``n_terms``, ``model``) overriding the design's ``[analysis]``, ``piezo``,
+    ``n_frequencies``; ``links`` is the parsed ``[links]`` table."""
+    t = check_keys("model", t, (), _MODEL_KEYS)
     kw = {}
+    if "base" in t and "design" in t:
+        raise ValueError(f"[model] gives both base = {t['base']!r} and design = {t['design']!r}; give one")
     if "base" in t:
         kw["base"] = t["base"]
     for k in ("n_terms", "n_frequencies", "n_plies"):
@@ -90,7 +100,37 @@ def parse_model(t: dict) -> WingModel:
         kw["piezo"] = t["piezo"]
     if "piezo_thickness" in t:
         kw["piezo_thickness"] = number("model", "piezo_thickness", t["piezo_thickness"])
+    if "model" in t:
+        if t["model"] not in MODELS:
+            raise ValueError(f"[model] model = {t['model']!r} must be one of {sorted(MODELS)}")
+        kw["model"] = t["model"]
+    if links:
+        kw["links"] = tuple(links.items())
+    if "design" in t:
+        if not isinstance(t["design"], str):
+            raise ValueError(f"[model] design = {t['design']!r} must be a DESIGN.toml path")
+        for k in ("n_plies", "piezo_thickness"):
+            if k in kw:
+                raise ValueError(f"[model] {k} applies to base designs; set it in {t['design']}")
+        path = Path(t["design"])
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        return WingModel.from_design(load_design(path), **kw)
     return WingModel(**kw)
+
+
+def parse_links(t) -> dict:
+    """``[links]``: ``name = { member = coefficient, … }`` (a new variable setting each member to
+    coefficient × value)."""
+    if not isinstance(t, dict):
+        raise ValueError("[links] must be a table of name = { variable = coefficient, ... }")
+    out = {}
+    for name, members in t.items():
+        where = f"links.{name}"
+        if not isinstance(members, dict) or not members:
+            raise ValueError(f"[{where}] must be a non-empty table of variable = coefficient")
+        out[name] = tuple((m, number(where, m, c)) for m, c in members.items())
+    return out
 
 
 def parse_variables(t: dict, model: WingModel, extra=()) -> list[tuple[Variable, dict]]:
@@ -102,7 +142,8 @@ def parse_variables(t: dict, model: WingModel, extra=()) -> list[tuple[Variable,
         where = f"variables.{name}"
         spec = check_keys(where, spec, ("lower", "upper"), ("initial",) + tuple(extra))
         init = number(where, "initial", spec["initial"]) if "initial" in spec else None
-        var = Variable(name, number(where, "lower", spec["lower"]), number(where, "upper", spec["upper"]), init, unit_of(name))
+        var = Variable(name, number(where, "lower", spec["lower"]), number(where, "upper", spec["upper"]), init,
+                       unit_of(name, model))
         out.append((var, spec))
     return out
 
@@ -217,9 +258,9 @@ class ProblemConfig:
     source: str
 
 
-def parse_problem(data: dict, source: str = "<dict>") -> ProblemConfig:
-    check_keys("problem file", data, ("model", "variables", "objective"), ("fixed", "constraints", "driver", "grid"))
-    model = parse_model(data["model"])
+def parse_problem(data: dict, source: str = "<dict>", base_dir: Path | None = None) -> ProblemConfig:
+    check_keys("problem file", data, ("model", "variables", "objective"), ("fixed", "constraints", "driver", "grid", "links"))
+    model = parse_model(data["model"], base_dir, parse_links(data.get("links", {})))
     variables = [v for v, _ in parse_variables(data["variables"], model)]
     fixed = parse_fixed(data.get("fixed", {}), model)
     objective, tol = parse_objective(data["objective"], model)
@@ -238,7 +279,7 @@ def parse_problem(data: dict, source: str = "<dict>") -> ProblemConfig:
 
 
 def load_problem(path) -> ProblemConfig:
-    return parse_problem(read_toml(path), str(path))
+    return parse_problem(read_toml(path), str(path), Path(path).parent)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -254,9 +295,9 @@ class SweepConfig:
     track: bool = False
 
 
-def parse_sweep(data: dict, source: str = "<dict>") -> SweepConfig:
-    check_keys("sweep file", data, ("model", "variables"), ("fixed", "sampling", "run", "output"))
-    model = parse_model(data["model"])
+def parse_sweep(data: dict, source: str = "<dict>", base_dir: Path | None = None) -> SweepConfig:
+    check_keys("sweep file", data, ("model", "variables"), ("fixed", "sampling", "run", "output", "links"))
+    model = parse_model(data["model"], base_dir, parse_links(data.get("links", {})))
     parsed = parse_variables(data["variables"], model, extra=("levels",))
     fixed = parse_fixed(data.get("fixed", {}), model)
     space = DesignSpace.create([v for v, _ in parsed], fixed)
@@ -286,4 +327,4 @@ def parse_sweep(data: dict, source: str = "<dict>") -> SweepConfig:
 
 
 def load_sweep(path) -> SweepConfig:
-    return parse_sweep(read_toml(path), str(path))
+    return parse_sweep(read_toml(path), str(path), Path(path).parent)

@@ -85,12 +85,19 @@ class OptimizeResult:
     outputs: dict | None = None
     driver: str = ""
     wall_time_s: float = 0.0
+    maximize: bool = False
+
+    def physical(self, value: float) -> float:
+        """A driver objective value as the user reads it (a maximised quantity positive)."""
+        return -float(value) if self.maximize else float(value)
 
     def summary(self) -> str:
         d = ", ".join(f"{k} = {v:.6g}" for k, v in self.design.items())
+        sense = "maximised" if self.maximize else "minimised"
         return (
             f"{self.driver}: {'success' if self.success else 'FAILED'} — {self.message}\n"
-            f"  design: {d}\n  objective {self.objective:.8g} (initial {self.initial_objective:.8g}), "
+            f"  design: {d}\n  objective ({sense}) {self.physical(self.objective):.8g} "
+            f"(initial {self.physical(self.initial_objective):.8g}), "
             f"{self.iterations} iterations, {self.evaluations} evaluations, {self.wall_time_s:.1f} s"
         )
 
@@ -158,6 +165,7 @@ def _finish(problem, x, f0, converged, message, iterations, evaluations, history
         success=ok, message="; ".join(msgs), iterations=int(iterations), evaluations=int(evaluations),
         history=[float(h) for h in history], constraint_violation=violation, residuals=residuals,
         starts=starts, outputs=outputs, driver=driver, wall_time_s=time.perf_counter() - t0,
+        maximize=bool(getattr(problem.objective, "maximize", False)),
     )
 
 
@@ -281,7 +289,8 @@ def minimize_optax(
     xs = np.asarray(jax.vmap(sp.decode)(u))
     objs = np.array([float(fn["penalised"](x)) for x in xs])
     best = int(np.argmin(objs))
-    starts = [{"x": xs[k].tolist(), "objective": float(fn["objective"](xs[k])), "penalised": float(objs[k])} for k in range(n_starts)]
+    starts = [{"x": xs[k].tolist(), "objective": float(fn["objective"](xs[k])), "penalised": float(objs[k]),
+               "iterations": it, "evaluations": it} for k in range(n_starts)]
     msg = f"optax {optimizer}: {'converged' if converged else 'reached the step limit'} after {it} steps, best of {n_starts} starts"
     return _finish(problem, xs[best], f0, converged, msg, it, it * n_starts, history, f"optax.{optimizer}", t_start, starts)
 

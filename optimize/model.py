@@ -1,131 +1,230 @@
-"""Wing models: design-variable values → jaxbeam design → outputs (frequencies, mass, …).
+"""Wing models: named design-variable values → jaxbeam design → outputs (frequencies, mass, damping, …).
 
-A :class:`WingModel` is a small frozen (hashable, picklable) description — which thesis beam it starts
-from and how many Galerkin terms and outputs it uses — whose :meth:`WingModel.outputs` is a pure JAX
-function of a name → value mapping, so it can be jit-compiled, vmapped over designs, differentiated and
-rebuilt in a worker process.
+A :class:`WingModel` is a small frozen (hashable, picklable) description of a parametrised design — any
+DESIGN.toml (``design``: its tables as canonical JSON text, so the model is a value, not a file handle) or
+one of the thesis's wings (``base``) — plus the discretisation and how many outputs it keeps. Its
+:meth:`WingModel.outputs` is a pure JAX function of a name → value mapping: jit it, vmap it over designs,
+differentiate it, rebuild it in a worker process.
 
-Variable names a wing model understands (units in brackets):
-
-* ``ply_angle`` [deg] — CUS [θ]_n, every ply; or ``ply_angle_1`` … ``ply_angle_n`` per ply (inner → outer)
-* ``wall_thickness`` [m] — total host wall thickness (plies scale together)
-* ``width``, ``depth`` [m] — mid-line section dimensions; ``length`` [m] — span
-
-* with ``piezo=True`` (full-span PZT layers, flap and chord channels, :mod:`jaxbeam.piezo`):
-  ``kp``, ``kv`` — both channels [–, s]; or ``kp_flap``, ``kp_chord``, ``kv_flap``, ``kv_chord``;
-  ``piezo_thickness`` [m] — every layer
+The variable names are those of :mod:`jaxbeam.parameters` (``ply_angle``, ``wall{i}_ply_angle_{k}``,
+``wall{i}_thickness``, ``point{i}_x``, ``width``, ``length``, ``piezo_thickness``, ``kv_flap``, …;
+``jaxbeam variables DESIGN.toml`` lists a design's), plus **links**: a link ``name = {member: coefficient}``
+is a new variable that sets each member to coefficient × value (e.g. a CAS angle
+``cas_theta = {wall1_ply_angle = 1.0, wall3_ply_angle = -1.0}``); all members of a link share one unit.
 
 Outputs: ``frequencies`` [rad/s] (the ``n_frequencies`` lowest of the free-vibration model of the host, or
-of the adaptive beam at zero gain when ``piezo=True``) and ``mass`` [kg] (b1·L, host + piezo); without piezo also ``mode_vectors`` (the M-orthonormal Galerkin coordinates of
-those modes, for mode tracking along sweeps). With
-``piezo=True`` also ``damping`` (ξ, eq 4.45), ``damped_frequencies`` [rad/s] of the ``n_frequencies`` lowest
+of the adaptive beam at zero gain when ``piezo``) and ``mass`` [kg] (b1·L, host + piezo); without piezo also
+``mode_vectors`` (the M-orthonormal Galerkin coordinates of those modes, for mode tracking along sweeps).
+With ``piezo`` also ``damping`` (ξ, eq 4.45), ``damped_frequencies`` [rad/s] of the ``n_frequencies`` lowest
 closed-loop modes and ``max_real_part`` [1/s] (> 0: unstable).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 
 import jax
-import jax.numpy as jnp
 
 import jaxbeam
-from jaxbeam.beam import Beam, box_beam, diamond_beam
-from jaxbeam.closed_loop import Gains, adaptive_system, closed_loop_of_system
-from jaxbeam.examples import BOX, DIAMOND, N_PLIES
-from jaxbeam.laminate import Laminate
+from jaxbeam.closed_loop import adaptive_system, check_design, closed_loop_of_system
+from jaxbeam.design import example_raw, parse_design
+from jaxbeam.discretisation import DEFAULT_N_TERMS, Discretisation, warn_dropped
+from jaxbeam.examples import EXAMPLES, N_PLIES
 from jaxbeam.materials import get_material
-from jaxbeam.piezo import default_layout
+from jaxbeam.parameters import apply, check_names, parameters, unit_of
 
-GEOMETRY = {"box-beam": BOX, "diamond-wing": DIAMOND}
-GEOMETRY_VARIABLES = ("ply_angle", "wall_thickness", "width", "depth", "length")
-CONTROL_VARIABLES = ("kp", "kv", "kp_flap", "kp_chord", "kv_flap", "kv_chord", "piezo_thickness")
+#: n_terms of the thesis-wing models (``base``), kept so existing PROBLEM/SWEEP files give the same numbers
+BASE_N_TERMS = 8
+
+
+@functools.lru_cache(maxsize=64)
+def _parsed(text: str, source: str):
+    """The validated design of canonical JSON ``text``: built eagerly even when first asked for inside a
+    trace (its arrays are constants, never tracers of that trace)."""
+    with jax.ensure_compile_time_eval():
+        return parse_design(json.loads(text), source=source)
+
+
+def canonical(raw: dict) -> str:
+    """Canonical JSON text of a DESIGN.toml's tables (the model's value identity)."""
+    return json.dumps(raw, sort_keys=True, separators=(",", ":"))
+
+
+@functools.lru_cache(maxsize=64)
+def _warn_dropped(text: str, source: str, model: str) -> None:
+    """Warn (once per design and model) when the model drops couplings of the design's section."""
+    warn_dropped(_parsed(text, source).beam, model, source, stacklevel=4)
 
 
 @dataclasses.dataclass(frozen=True)
 class WingModel:
-    """A parametrised thesis wing (``"diamond-wing"`` or ``"box-beam"``), [θ]_n graphite-epoxy walls.
+    """A parametrised design and its discretisation.
 
     Attributes:
-        base: which thesis beam supplies every value a design does not set.
-        n_terms: Galerkin terms per field (static).
+        base: a thesis wing (``"diamond-wing"`` or ``"box-beam"``: [θ]_n graphite-epoxy walls, the default
+            piezo layout of :func:`jaxbeam.piezo.default_layout`) when ``design`` is not given.
+        n_terms: Galerkin terms per field (static); default the design's ``[analysis]`` value, else 10
+            (8 for ``base`` models, as before).
         n_frequencies: how many of the lowest frequencies to output.
-        n_plies: plies in the wall.
-        material: built-in material name.
-        piezo: add the base design's default piezo layout (:func:`jaxbeam.piezo.default_layout`) and
-            compute the closed loop.
-        piezo_thickness: layer thickness (m) when not a design variable; ``None`` = the layout default.
+        n_plies, material: plies and built-in material of a ``base`` wing.
+        piezo: compute the closed loop (needs piezo layers); default: whether the design has ``[piezo]``
+            (``False`` for ``base`` models, which then use the default layout when ``True``).
+        piezo_thickness: layer thickness (m) of a ``base`` wing when not a design variable; ``None`` = default.
+        design: canonical JSON of a DESIGN.toml's tables (see :meth:`from_design`).
+        source: where the design came from (for messages and reports).
+        model: Galerkin model name; default the design's ``[analysis]`` model, else ``"shearable"``.
+        links: ``((name, ((member, coefficient), …)), …)`` linked variables.
     """
 
-    base: str = "diamond-wing"
-    n_terms: int = 8
+    base: str | None = None
+    n_terms: int | None = None
     n_frequencies: int = 4
     n_plies: int = N_PLIES
     material: str = "graphite-epoxy-table-3.1"
-    piezo: bool = False
+    piezo: bool | None = None
     piezo_thickness: float | None = None
+    design: str | None = None
+    source: str = ""
+    model: str | None = None
+    links: tuple = ()
 
     def __post_init__(self):
-        if self.base not in GEOMETRY:
-            raise ValueError(f"unknown base design {self.base!r}; choose one of {sorted(GEOMETRY)}")
-        if self.n_terms < 1:
-            raise ValueError(f"n_terms={self.n_terms!r} must be >= 1")
-        get_material(self.material)
+        set_ = functools.partial(object.__setattr__, self)
+        if self.design is None:
+            base = "diamond-wing" if self.base is None else self.base
+            if base not in EXAMPLES:
+                raise ValueError(f"unknown base design {base!r}; choose one of {sorted(EXAMPLES)}")
+            get_material(self.material)
+            if self.n_plies < 1:
+                raise ValueError(f"n_plies={self.n_plies!r} must be >= 1")
+            set_("base", base)
+            set_("piezo", bool(self.piezo))
+            raw = example_raw(base, 0.0, n_plies=self.n_plies, material=self.material,
+                              piezo=self.piezo, piezo_thickness=self.piezo_thickness)
+            set_("design", canonical(raw))
+            set_("source", self.source or f"example {base}")
+            default_terms = BASE_N_TERMS
+        else:
+            if self.base is not None:
+                raise ValueError(f"give a base design ({self.base!r}) or a design file, not both")
+            d = self._design()
+            if self.piezo is None:
+                set_("piezo", d.piezo is not None)
+            elif self.piezo and d.piezo is None:
+                raise ValueError(f"piezo = true, but {self.source or 'the design'} has no [piezo] table")
+            default_terms = d.analysis.n_terms if d.analysis is not None else DEFAULT_N_TERMS
+        d = self._design()
+        if self.n_terms is None:
+            set_("n_terms", default_terms)
+        if self.model is None:
+            set_("model", d.analysis.model if d.analysis is not None else "shearable")
+        Discretisation(self.model, self.n_terms)  # validates both
+        if self.n_frequencies < 1:
+            raise ValueError(f"n_frequencies={self.n_frequencies!r} must be >= 1")
+        set_("links", tuple((str(n), tuple((str(m), float(c)) for m, c in members)) for n, members in self.links))
+        self._check_links()
+        _warn_dropped(self.design, self.source, self.model)
+
+    @classmethod
+    def from_design(cls, design, **kw) -> WingModel:
+        """A model of a loaded :class:`~jaxbeam.design.Design` (e.g. :func:`jaxbeam.design.load_design`)."""
+        return cls(design=canonical(design.raw), source=kw.pop("source", design.source), **kw)
+
+    def _design(self):
+        return _parsed(self.design, self.source)
+
+    @property
+    def discretisation(self) -> Discretisation:
+        return Discretisation(self.model, self.n_terms)
+
+    # --- variables ----------------------------------------------------------------------------------
+
+    def _check_links(self) -> None:
+        d = self._design()
+        offered = {p.name for p in parameters(d)}
+        seen = {}
+        for name, members in self.links:
+            if not name.isidentifier() or name in offered:
+                raise ValueError(f"link {name!r} must be a new identifier (not a design variable's name)")
+            if not members:
+                raise ValueError(f"link {name!r} has no members")
+            check_names(d, [m for m, _ in members])
+            units = {unit_of(m) for m, _ in members}
+            if len(units) > 1:
+                raise ValueError(f"link {name!r} mixes units {sorted(units)}: {[m for m, _ in members]}")
+            for m, _ in members:
+                if m in seen:
+                    raise ValueError(f"{m!r} is a member of both links {seen[m]!r} and {name!r}")
+                seen[m] = name
+
+    def link_unit(self, name: str) -> str:
+        for n, members in self.links:
+            if n == name:
+                return unit_of(members[0][0])
+        return unit_of(name)
 
     def known_variables(self) -> tuple[str, ...]:
-        names = GEOMETRY_VARIABLES + tuple(f"ply_angle_{k + 1}" for k in range(self.n_plies))
-        return names + (CONTROL_VARIABLES if self.piezo else ())
+        names = tuple(p.name for p in parameters(self._design()))
+        return names + tuple(n for n, _ in self.links)
 
     def check_names(self, names) -> None:
-        unknown = sorted(set(names) - set(self.known_variables()))
+        names = list(names)
+        links = dict(self.links)
+        direct = [n for n in names if n not in links]
+        unknown = [n for n in direct if n not in set(self.known_variables())]
         if unknown:
-            raise ValueError(f"unknown design variable(s) {unknown}; a wing model knows {list(self.known_variables())}")
-        if "ply_angle" in names and any(n.startswith("ply_angle_") for n in names):
-            raise ValueError("give either ply_angle (all plies) or ply_angle_k per ply, not both")
+            check_names(self._design(), unknown)  # raises, naming them
+        members = [m for n in names if n in links for m, _ in links[n]]
+        clash = sorted(set(members) & set(direct))
+        if clash:
+            raise ValueError(f"variable(s) {clash} are set both directly and through a link")
+        check_names(self._design(), direct + members)
+        if not self.piezo and any(unit_of(n) and n.startswith(("kp", "kv")) for n in direct):
+            raise ValueError(f"gain variables {[n for n in direct if n.startswith(('kp', 'kv'))]} need piezo = true")
 
-    def beam(self, values: dict) -> Beam:
-        """The jaxbeam design for these values (traceable)."""
-        geo = GEOMETRY[self.base]
-        get = lambda k: jnp.asarray(values.get(k, geo[k]), jnp.float64)  # noqa: E731
-        if "ply_angle" in values:
-            angles = jnp.full((self.n_plies,), jnp.asarray(values["ply_angle"], jnp.float64))
-        else:
-            angles = jnp.stack(
-                [jnp.asarray(values.get(f"ply_angle_{k + 1}", 0.0), jnp.float64) for k in range(self.n_plies)]
-            )
-        h = jnp.asarray(values.get("wall_thickness", geo["thickness"]), jnp.float64)
-        lam = Laminate(
-            angles=jnp.deg2rad(angles),
-            thicknesses=jnp.full((self.n_plies,), h / self.n_plies),
-            material=get_material(self.material).stack(self.n_plies),
-        )
-        make = box_beam if self.base == "box-beam" else diamond_beam
-        return make(get("width"), get("depth"), lam, get("length"))
+    def expand(self, values: dict) -> dict:
+        """``values`` with every link replaced by its members (coefficient × value)."""
+        links = dict(self.links)
+        out = {k: v for k, v in values.items() if k not in links}
+        for n, members in self.links:
+            if n in values:
+                out.update({m: c * values[n] for m, c in members})
+        return out
+
+    # --- the design at given values ----------------------------------------------------------------
+
+    def parts(self, values: dict):
+        """``(beam, layout, gains)`` for these values (traceable; layout and gains ``None`` without piezo)."""
+        return apply(self._design(), self.expand(values))
+
+    def beam(self, values: dict):
+        return self.parts(values)[0]
 
     def layout(self, values: dict):
-        """The piezo layout (traceable thickness)."""
-        lay = default_layout(self.base)
-        t = values.get("piezo_thickness", self.piezo_thickness)
-        return lay if t is None else lay.with_thickness(jnp.asarray(t, jnp.float64))
+        return self.parts(values)[1]
 
     def gains(self, values: dict):
-        def channel(kind):
-            both = jnp.asarray(values.get(kind, 0.0), jnp.float64)
-            return jnp.stack([jnp.asarray(values.get(f"{kind}_{c}", both), jnp.float64) for c in ("flap", "chord")])
+        return self.parts(values)[2]
 
-        return Gains(kp=channel("kp"), kv=channel("kv"))
+    def check_values(self, values: dict) -> None:
+        """All physical checks on a concrete design (the same as the design file's constructors run)."""
+        beam, layout, _ = self.parts({k: float(v) for k, v in values.items()})
+        jaxbeam.check_beam(beam)
+        if self.piezo:
+            check_design(beam, layout, self.n_terms, self.model)
 
     def outputs(self, values: dict) -> dict[str, jax.Array]:
         """Frequencies (rad/s), mass (kg) and, with piezo, damping factors of a design."""
-        b = self.beam(values)
+        b, layout, g = self.parts(values)
         k = self.n_frequencies
         if not self.piezo:
-            m = jaxbeam.modes(b, n_terms=self.n_terms)
+            m = jaxbeam.modes(b, n_terms=self.n_terms, model=self.model)
             return {"frequencies": m.frequencies[:k], "mass": b.section().b[0] * b.length,
                     "mode_vectors": m.vectors[:, :k]}
-        layout = self.layout(values)
-        sys = adaptive_system(b, layout, n_terms=self.n_terms)  # one section for M, K, C and the mass
-        cl = closed_loop_of_system(sys, self.gains(values), k)
+        sys = adaptive_system(b, layout, n_terms=self.n_terms, model=self.model)  # one section for M, K, C, mass
+        cl = closed_loop_of_system(sys, g, k)
         return {
             "frequencies": cl.open_loop_frequencies[:k],
             "mass": sys.mass,

@@ -17,6 +17,7 @@ Every objective/constraint is a frozen dataclass called as ``f(outputs, values)`
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
 import jax
 import jax.numpy as jnp
@@ -41,6 +42,9 @@ class MaximizeMinDamping:
 
     modes: tuple[int, ...] = (0,)
     tau: float = 1e-3
+
+    #: the driver minimises the negative; reports show the maximised quantity (positive)
+    maximize: ClassVar[bool] = True
 
     def __call__(self, outputs, values):
         return -smooth_min(_pick(outputs, "damping", self.modes), self.tau)
@@ -80,6 +84,9 @@ class MaximizeSeparation:
 
     lower_mode: int = 0
     upper_mode: int = 1
+
+    #: the driver minimises the negative; reports show the maximised quantity (positive)
+    maximize: ClassVar[bool] = True
 
     def __call__(self, outputs, values):
         f = outputs["frequencies"]

@@ -23,10 +23,8 @@ def jax_to_np(tree) -> dict:
 def physical_objective(problem: Problem, value: float) -> tuple[float, str, str]:
     """(value, sense, description) of the objective as a user reads it (a maximised damping factor is
     reported positive)."""
-    from .objectives import MaximizeMinDamping, MaximizeSeparation
-
     o = problem.objective
-    if isinstance(o, (MaximizeMinDamping, MaximizeSeparation)):
+    if getattr(o, "maximize", False):
         return -float(value), "maximize", o.describe()
     return float(value), "minimize", o.describe() if hasattr(o, "describe") else repr(o)
 
@@ -98,10 +96,18 @@ def write_report(
         "outputs": {k: np.asarray(v).tolist() for k, v in (result.outputs or {}).items()},
         "wall_time_s": result.wall_time_s,
     }
+    rep["history"] = [physical_objective(problem, h)[0] for h in result.history]
     if result.starts is not None:
-        rep["starts"] = result.starts
+        # driver values are minimised internally; every objective in the report has the user's sign
+        rep["starts"] = [{**s, "objective": physical_objective(problem, s["objective"])[0],
+                          **({"penalised": float(s["penalised"])} if "penalised" in s else {})} for s in result.starts]
+        rep["totals"] = {
+            "starts": len(result.starts),
+            "iterations": int(sum(s.get("iterations", 0) for s in result.starts)),
+            "evaluations": int(sum(s.get("evaluations", 0) for s in result.starts)),
+        }
     if grid is not None:
-        rep["grid_check"] = grid
+        rep["grid_check"] = {**grid, "best_objective": physical_objective(problem, grid["best_objective"])[0]}
     if extra:
         rep.update(extra)
     (out / "report.json").write_text(json.dumps(rep, indent=2, default=_json_default))

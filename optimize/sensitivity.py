@@ -116,64 +116,21 @@ def finite_difference_check(
 
 # --- sensitivities of a DESIGN.toml design ------------------------------------------------------------
 
-MATERIAL_CONSTANTS = ("E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho")
 
+def design_sensitivity(design, n_terms: int | None = None, n_modes: int = 4, model: str | None = None,
+                       variables=None) -> SensitivityTable:
+    """:func:`sensitivity` of a loaded :class:`~jaxbeam.design.Design` with respect to ``variables`` (default
+    every independent parameter, :func:`jaxbeam.parameters.independent_names`: per-ply angles and thicknesses,
+    section size or vertices, span, host material constants and, with piezo layers, layer thicknesses and
+    gains). Outputs: the ``n_modes`` lowest frequencies (rad/s) and, when the design has ``[piezo]``, the
+    closed-loop damping factors and damped frequencies (rad/s) of those modes."""
+    from jaxbeam.parameters import independent_names, parameters
 
-def design_parametrization(design):
-    """Every design variable of a loaded :class:`~jaxbeam.design.Design` (CUS laminate):
+    from .model import WingModel
 
-    per-ply angles ``ply_angle_k`` [deg], per-ply thicknesses ``ply_thickness_k`` [m], ``width`` and
-    ``depth`` [m] (box, diamond) or vertex coordinates ``x_i``, ``y_i`` [m] (polygon), ``length`` [m] and
-    the laminate material's constants (Pa, –, kg/m³; one value shared by the plies of that material).
-
-    Returns ``(values: dict, build: values → Beam)``.
-    """
-    from jaxbeam.beam import Beam
-    from jaxbeam.laminate import Laminate
-    from jaxbeam.section import box_points, diamond_points
-
-    b = design.beam
-    lam = b.walls
-    if not isinstance(lam, Laminate):
-        raise ValueError("design sensitivities need one CUS laminate for all walls")
-    shape = design.raw["section"]["shape"]
-    n = lam.n_plies
-    vals = {f"ply_angle_{k + 1}": float(np.rad2deg(lam.angles[k])) for k in range(n)}
-    vals.update({f"ply_thickness_{k + 1}": float(lam.thicknesses[k]) for k in range(n)})
-    if shape in ("box", "diamond"):
-        vals["width"] = float(design.raw["section"]["width"])
-        vals["depth"] = float(design.raw["section"]["depth"])
-    else:
-        for i, (x, y) in enumerate(np.asarray(b.points)):
-            vals[f"x_{i + 1}"], vals[f"y_{i + 1}"] = float(x), float(y)
-    vals["length"] = float(b.length)
-    mat0 = jax.tree.map(lambda v: np.asarray(v)[0], lam.material)
-    for c in MATERIAL_CONSTANTS:
-        vals[c] = float(getattr(mat0, c))
-    V = b.points.shape[0]
-
-    def build(v):
-        angles = jnp.deg2rad(jnp.stack([jnp.asarray(v[f"ply_angle_{k + 1}"]) for k in range(n)]))
-        t = jnp.stack([jnp.asarray(v[f"ply_thickness_{k + 1}"]) for k in range(n)])
-        mat = mat0.replace(**{c: jnp.asarray(v[c], jnp.float64) for c in MATERIAL_CONSTANTS}).stack(n)
-        if shape == "box":
-            pts = box_points(v["width"], v["depth"])
-        elif shape == "diamond":
-            pts = diamond_points(v["width"], v["depth"])
-        else:
-            pts = jnp.stack([jnp.stack([jnp.asarray(v[f"x_{i + 1}"]), jnp.asarray(v[f"y_{i + 1}"])]) for i in range(V)])
-        return Beam(points=pts, walls=Laminate(angles, t, mat), length=jnp.asarray(v["length"], jnp.float64))
-
-    return vals, build
-
-
-def design_sensitivity(design, n_terms: int = 10, n_modes: int = 4) -> SensitivityTable:
-    """:func:`sensitivity` of the ``n_modes`` lowest frequencies of a design w.r.t. every design variable."""
-    import jaxbeam
-
-    vals, build = design_parametrization(design)
-
-    def model(v):
-        return {"frequencies": jaxbeam.modes(build(v), n_terms=n_terms).frequencies[:n_modes]}
-
-    return sensitivity(model, vals, list(vals), ("frequencies",))
+    wm = WingModel.from_design(design, n_frequencies=n_modes, n_terms=n_terms, model=model)
+    names = list(independent_names(design) if variables is None else variables)
+    wm.check_names(names)
+    vals = {p.name: p.value for p in parameters(design) if p.name in names}
+    keys = ("frequencies",) + (("damping", "damped_frequencies") if wm.piezo else ())
+    return sensitivity(wm.outputs, vals, names, keys)

@@ -1,0 +1,118 @@
+"""The discretisation: which Galerkin model, how many terms per field, how many Gauss points per wall.
+
+One static, hashable value (usable as a ``jit`` static argument and as a cache key) instead of loose
+``model``/``n_terms``/``n_gauss`` keywords. A DESIGN.toml may carry it as an ``[analysis]`` table::
+
+    [analysis]
+    model = "shearable"     # "shearable" | "unshearable" | "extension-twist" | "full" (docs/theory.md §3)
+    n_terms = 10            # Galerkin terms per field
+    n_gauss = 2             # Gauss points per wall (2 is exact on straight walls)
+
+:func:`dropped_couplings` names the section couplings a model cannot represent (e.g. the bending–twist a37
+of a CAS box under ``shearable``, whose unknowns hold no twist), so a caller can warn instead of dropping
+them silently.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import numpy as np
+
+from ._toml import check_keys, integer
+from .galerkin import MODELS, get_model
+from .section import section_properties
+
+#: ω1…ω4 of the thesis's beams converge to 1e-5 by 10 terms (docs/theory.md §3).
+DEFAULT_N_TERMS = 10
+DEFAULT_MODEL = "shearable"
+DEFAULT_N_GAUSS = 2
+#: sizes beyond which the Galerkin matrices stop being a beam model and start being a memory problem
+MAX_N_TERMS = 40
+
+
+@dataclasses.dataclass(frozen=True)
+class Discretisation:
+    """Static discretisation of the Galerkin model.
+
+    Attributes:
+        model: Galerkin model name (:data:`jaxbeam.galerkin.MODELS`).
+        n_terms: admissible functions per unknown field (1 … 40).
+        n_gauss: Gauss points per wall for the section integrals (≥ 1).
+    """
+
+    model: str = DEFAULT_MODEL
+    n_terms: int = DEFAULT_N_TERMS
+    n_gauss: int = DEFAULT_N_GAUSS
+
+    def __post_init__(self):
+        get_model(self.model)
+        for name, lo, hi in (("n_terms", 1, MAX_N_TERMS), ("n_gauss", 1, 16)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+                raise ValueError(f"{name}={v!r} must be an integer in [{lo}, {hi}]")
+
+    def replace(self, **changes) -> Discretisation:
+        return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+    def as_table(self) -> dict:
+        """The ``[analysis]`` table of this discretisation."""
+        return {"model": self.model, "n_terms": int(self.n_terms), "n_gauss": int(self.n_gauss)}
+
+
+def parse_analysis(table: dict) -> Discretisation:
+    """Validate an ``[analysis]`` table (all keys optional)."""
+    t = check_keys("analysis", table, (), ("model", "n_terms", "n_gauss"))
+    kw = {}
+    if "model" in t:
+        if t["model"] not in MODELS:
+            raise ValueError(f"[analysis] model = {t['model']!r} must be one of {sorted(MODELS)}")
+        kw["model"] = t["model"]
+    for k in ("n_terms", "n_gauss"):
+        if k in t:
+            kw[k] = integer("analysis", k, t[k])
+    return Discretisation(**kw)
+
+
+#: strain indices (a_ij index − 1) each model's unknowns produce
+_MODEL_STRAINS = {name: frozenset(s for s, *_ in spec.strains) for name, spec in MODELS.items()}
+
+
+#: the 7×7 section stiffness, one compilation per pytree structure (eager evaluation costs ~150 small compiles)
+section_stiffness = jax.jit(lambda points, walls: section_properties(points, walls).a)
+
+
+def dropped_couplings(a, model: str, rtol: float = 1e-6) -> list[str]:
+    """Stiffness couplings a_ij (i in the model, j not) that ``model`` drops, as ``"a37"`` strings.
+
+    A coupling counts when |a_ij| > rtol·√(a_ii a_jj). ``a``: the 7×7 section stiffness (concrete).
+    """
+    a = np.asarray(a, np.float64)
+    inside = _MODEL_STRAINS[get_model(model).name]
+    out = []
+    for i in sorted(inside):
+        for j in range(7):
+            if j in inside:
+                continue
+            scale = np.sqrt(abs(a[i, i] * a[j, j]))
+            if scale > 0 and abs(a[i, j]) > rtol * scale:
+                lo, hi = min(i, j), max(i, j)
+                out.append(f"a{lo + 1}{hi + 1}")
+    return sorted(set(out))
+
+
+def warn_dropped(beam, model: str, source: str, stacklevel: int = 2) -> list[str]:
+    """Warn (``UserWarning``) when ``model`` drops couplings of ``beam``'s section; returns them."""
+    import warnings
+
+    dropped = dropped_couplings(section_stiffness(beam.points, beam.walls), model)
+    if dropped:
+        warnings.warn(
+            f"{source}: the {model!r} model drops the section coupling(s) {', '.join(dropped)} of this lay-up; "
+            f'use model = "full" to keep them', UserWarning, stacklevel=stacklevel + 1,
+        )
+    return dropped
+
+
+__all__ = ["warn_dropped", "Discretisation", "parse_analysis", "dropped_couplings", "DEFAULT_N_TERMS", "DEFAULT_MODEL", "MAX_N_TERMS"]
