@@ -2,7 +2,7 @@
 
 This module holds the benchmark problem shared by the runner and its worker processes: the random design
 family, the jaxbeam pipelines (reduced forward, full reference, eigh-only bound, gradient) and the
-smooth-min objective. Import :mod:`jaxbeam` first (float64 and the PJRT_NPROC guard, SPEC.md §8).
+smooth-min objective. Import :mod:`jaxbeam` first (float64 and the PJRT_NPROC guard, docs/theory.md §8).
 
 Design vector x = (ply angle θ [deg], K_v [s], width [m], depth [m], span L [m], host wall thickness
 h [m]): a diamond (rhombus) mid-line, [θ]6 graphite-epoxy CUS walls (Table 3.1), two full-span outer 1 mm

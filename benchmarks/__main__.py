@@ -13,7 +13,7 @@ Measures, in one process (plus two worker processes for the all-core figures), o
 * gradient — reverse-mode gradient of the smooth minimum of the first two damping factors with respect to
   all six design variables, as a ratio to the forward pass;
 * compile times, recompilation check, n_terms scan (6 … 14), a profile of where the forward time goes,
-  two worker processes (``PJRT_NPROC=1``, ``OPENBLAS_NUM_THREADS=1`` each; SPEC.md §8), and a chunked
+  two worker processes (``PJRT_NPROC=1``, ``OPENBLAS_NUM_THREADS=1`` each; docs/theory.md §8), and a chunked
   1e6-design sweep with its peak memory.
 
 Full mode rewrites ``benchmarks/RESULTS.md``; ``--quick`` (small sizes, for the tests) writes only where
@@ -35,7 +35,7 @@ import time
 
 # before numpy/JAX load: one OpenBLAS thread in every process (workers and the runner alike). With the
 # default two threads on the shared 2-core host, the gradient's LAPACK calls ran 10–40× slower in some runs
-# (OpenBLAS threads spinning against other jobs); SPEC.md §8 found one thread faster for these sizes anyway.
+# (OpenBLAS threads spinning against other jobs); docs/theory.md §8 found one thread faster for these sizes anyway.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 if "--worker" in sys.argv:
     os.environ.setdefault("PJRT_NPROC", "1")

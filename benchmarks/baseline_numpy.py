@@ -1,7 +1,7 @@
 r"""The benchmark's baseline: the closed-loop damping of one design, written with numpy/scipy only.
 
 This is the physics of jaxbeam written the way a user would without it — one Python call per design —
-and it is written **independently** of jaxbeam's code, from the thesis (Yildiz 2015) and SPEC.md, so it
+and it is written **independently** of jaxbeam's code, from the thesis (Yildiz 2015) and docs/theory.md, so it
 doubles as a cross-check (the runner asserts agreement with jaxbeam's damping to ~1e-8):
 
 * ply stiffness in closed form, Q11 = E1/(1 − ν12ν21) …, rotated by the textbook Q̄ formulas (θ from s
@@ -11,7 +11,7 @@ doubles as a cross-check (the runner asserts agreement with jaxbeam's damping to
   points per wall: every integrand is quadratic in s), eqs 2.14–2.22 and Table A.2;
 * Galerkin M, K of eqs 3.36–3.37 in a *different* basis from jaxbeam's — ξ·T_k(2ξ − 1) (Chebyshev),
   spanning the same ξ¹ … ξⁿ, so the eigenvalues agree to rounding;
-* C11, C22 of eqs 4.1–4.3, 4.26–4.29 (SPEC.md §5), K_c = C11 F_x F_xᵀ + C22 F_y F_yᵀ;
+* C11, C22 of eqs 4.1–4.3, 4.26–4.29 (docs/theory.md §5), K_c = C11 F_x F_xᵀ + C22 F_y F_yᵀ;
 * the closed loop in the physical state x = (q, q̇) of eq 4.38, A = [[0, I], [−M⁻¹K̂, −M⁻¹K_vK_c]],
   ``scipy.linalg.eig``, oscillatory eigenvalues by ascending |λ|, ξ = −Re λ/|λ| (eq 4.45).
 
@@ -31,7 +31,7 @@ SHEAR_K2 = 5.0 / 6.0
 
 # graphite-epoxy, thesis Table 3.1 (minor Poisson ratios ν21 = ν31 = 0.00625, ν32 = 0.25)
 GE = dict(E1=206.75e9, E2=5.17e9, G12=3.10e9, G13=2.55e9, G23=2.55e9, nu21=0.00625, rho=1528.15)
-# PZT-4, thesis Table 4.8 + ε33^S = 5.62e-9 F/m (SPEC.md §5)
+# PZT-4, thesis Table 4.8 + ε33^S = 5.62e-9 F/m (docs/theory.md §5)
 PZT4 = dict(c11=139e9, c12=77.77e9, c13=74.30e9, c33=115e9, c44=25.59e9, e31=-5.202, e33=15.101,
             eps33S=5.62e-9, rho=7498.0)
 N_PLIES = 6
@@ -70,7 +70,7 @@ def wall_laminate(theta_deg, h_host, h_pzt):
     """A, B, D (3×3 over ss, zz, sz), A44, (m0, m1, m2) and each PZT layer's (n₋, n₊) (flap, chord).
 
     Stack inner → outer: the [θ]6 host, then the flap channel's layer, then the chord channel's layer
-    (each channel has its own full-span layer; SPEC.md §5). n runs from −h/2 to +h/2 over the whole wall.
+    (each channel has its own full-span layer; docs/theory.md §5). n runs from −h/2 to +h/2 over the whole wall.
     """
     th = np.deg2rad(theta_deg)
     qg, qp = _ply_q_graphite(), _ply_q_pzt()

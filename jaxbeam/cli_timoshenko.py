@@ -19,7 +19,7 @@ DATA_FILE = "timoshenko_tables_4_2_to_4_7.csv"
 COLUMNS = ("ref21", "analytic", "egm", "dtm")
 #: relative tolerance per thesis column. The issue requires the Analytic column (0.2 %); the others are
 #: reported only (None): Ref. [21] is ~0.5 % lower, the non-symmetric EGM column is inconsistent with the
-#: thesis's own Analytic column (SPEC.md §6), and DTM repeats the Analytic values.
+#: thesis's own Analytic column (docs/theory.md §6), and DTM repeats the Analytic values.
 TOLERANCE = {"analytic": 0.002, "ref21": None, "egm": None, "dtm": None}
 _TABLE = {("symmetric", 1): "4.2", ("symmetric", 2): "4.3", ("symmetric", 3): "4.4",
           ("nonsymmetric", 1): "4.5", ("nonsymmetric", 2): "4.6", ("nonsymmetric", 3): "4.7"}

@@ -1,7 +1,7 @@
 r"""Closed-loop boundary-moment control: state matrix, complex eigenvalues, damping, mode tracking.
 
 The adaptive beam (host + piezo plies, :mod:`jaxbeam.piezo`) under proportional and velocity feedback obeys
-(eq 4.35, per channel gains; SPEC.md §5)
+(eq 4.35, per channel gains; docs/theory.md §5)
 
 .. math::
 
@@ -26,7 +26,7 @@ NaN. Eigenvalues of A_z are invariant under rotations of Φ inside a degenerate 
 double frequencies), so the cluster-safe derivative rule of :func:`~jaxbeam.eigen.eigh_safe` gives their
 exact derivatives.
 
-JAX cannot differentiate ``jnp.linalg.eig``; ``jnp.linalg.eigvals`` is differentiable (SPEC.md §8) and
+JAX cannot differentiate ``jnp.linalg.eig``; ``jnp.linalg.eigvals`` is differentiable (docs/theory.md §8) and
 returns LAPACK order, so modes are selected by a key: oscillatory eigenvalues (im > 0) sorted by their
 natural frequency |λ|, then any real (overdamped or divergent) eigenvalues by |λ|. (Not by the damped
 frequency Im λ: a high mode driven close to critical damping by the tip damper, e.g. λ ≈ −7e4 + 1.2e3 i on
@@ -368,7 +368,7 @@ def clamped_tip_rotation_frequencies(sys: AdaptiveSystem, channels=None) -> np.n
 
     Solved directly as its own constrained eigenproblem: q = Z y with Z an orthonormal basis of the null
     space of the constraint rows F_cᵀ, then Zᵀ K Z y = z² Zᵀ M Z y (numpy, float64). This is the K_p → ∞
-    limit of proportional feedback and the K_v → ∞ limit of velocity feedback (SPEC.md §5).
+    limit of proportional feedback and the K_v → ∞ limit of velocity feedback (docs/theory.md §5).
     """
     cols = _channel_columns(sys, channels)
     F = np.asarray(sys.F)[:, cols]

@@ -1,7 +1,7 @@
 r"""Symmetric and generalized symmetric eigenproblems with derivative rules safe at repeated eigenvalues.
 
 JAX has no generalized ``eigh(K, M)``. We reduce with the Cholesky factor of K (positive definite for a
-clamped beam; SPEC.md §8 measured it more accurate than reducing with M's factor):
+clamped beam; docs/theory.md §8 measured it more accurate than reducing with M's factor):
 
 .. math::
 
@@ -20,7 +20,7 @@ NaN gradients at a repeated eigenvalue (the diamond wing has one at every ply an
 a degenerate cluster (relative gap below ``DEGENERACY_RTOL``). Quantities that are invariant under
 rotations within the cluster (the cluster's eigenvalue sum, its projector, summed energy shares) then get
 their exact derivatives; a single eigenvalue of a split pair is not differentiable at the split point
-and objectives should use symmetric functions of a cluster there (SPEC.md §8).
+and objectives should use symmetric functions of a cluster there (docs/theory.md §8).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The thesis's beams as ready designs, each taking the ply angle (degrees, from s toward z).
 
 * :func:`box_beam_table_3_1`: the validation box of Table 3.1 — graphite-epoxy [θ]6 CUS, mid-line
-  2b = 0.0254 m by 2d = 0.00508 m, h = 0.001016 m, L = 0.254 m (SPEC.md §1, §4).
+  2b = 0.0254 m by 2d = 0.00508 m, h = 0.001016 m, L = 0.254 m (docs/theory.md §1, §4).
 * :func:`diamond_wing`: the §3.4 diamond — mid-line corners (±0.127, 0), (0, ±0.127) m, h = 0.01 m,
   L = 2.032 m, same material and [θ]6. Its flap and chord frequencies coincide at every angle.
 """

@@ -2,7 +2,7 @@ r"""Extended-Galerkin discretisation: admissible basis, precomputed integrals, M
 
 Each unknown field f(z, t) of a model is expanded as f = N_f(ξ)ᵀ q_f, ξ = z/L (eqs 3.29–3.32). The
 basis must satisfy only the clamped-root (geometric) conditions; tip conditions are natural
-(SPEC.md §3). We use
+(docs/theory.md §3). We use
 
 .. math::
 
@@ -278,7 +278,7 @@ def mass_normal_form(a: jax.Array, mu: jax.Array, length, model: str | ModelSpec
 
     one (nf² × R) @ (R × n²) product (under ``vmap`` a single GEMM). Low frequencies come with relative error
     ~ε·ω²_max/ω²₁ (about 3e-10 at n_terms = 10) against ~1e-14 for
-    :func:`~jaxbeam.eigen.generalized_eigh`'s K-factor reduction (SPEC.md §8).
+    :func:`~jaxbeam.eigen.generalized_eigh`'s K-factor reduction (docs/theory.md §8).
 
     Args:
         a, mu: 7×7 section stiffness and inertia (SI); length: L, m; model, n_terms: static.

@@ -1,6 +1,6 @@
 r"""Wall laminates: plies → A, B, D, transverse shear, mass terms, and the hoop-stress-free stiffness.
 
-Indices follow the thesis's wall frame (SPEC.md §1): **1 = ss (hoop), 2 = zz (span), 6 = sz**, 4 = zn,
+Indices follow the thesis's wall frame (docs/theory.md §1): **1 = ss (hoop), 2 = zz (span), 6 = sz**, 4 = zn,
 5 = sn. The ply angle θ is measured in the wall from the s axis toward +z (fibre direction
 cos θ e_s + sin θ e_z): θ = 0 hoop fibres, θ = 90° spanwise fibres. The thickness coordinate n runs from
 −h/2 (first ply, inner face) to +h/2 (last ply, outer face).
@@ -38,7 +38,7 @@ import jax.numpy as jnp
 from ._validation import concrete, require_finite, require_positive
 from .materials import Orthotropic, check_admissible, reduced_stiffness
 
-#: Reissner's transverse-shear correction factor k² (eq 2.33; SPEC.md §2).
+#: Reissner's transverse-shear correction factor k² (eq 2.33; docs/theory.md §2).
 SHEAR_CORRECTION = 5.0 / 6.0
 
 
@@ -207,7 +207,7 @@ def hoop_free_stiffness(ls: LaminateStiffness) -> jax.Array:
 
 
 def appendix_a_coefficients(ls: LaminateStiffness, psi) -> dict[str, jax.Array]:
-    """The named K_ij of Appendix A (with SPEC.md §7's errata fixed) for a wall with torsion function ψ.
+    """The named K_ij of Appendix A (with docs/theory.md §7's errata fixed) for a wall with torsion function ψ.
 
     Provided for reporting and cross-checks; the section integrals use :func:`hoop_free_stiffness`, of
     which these are the entries (K13, K23, K43, K53 combine the φ' terms γ⁰ = ψφ', γ¹ = 2φ').

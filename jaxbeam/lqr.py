@@ -2,7 +2,7 @@ r"""Optimal (LQR) boundary-moment control, thesis sec. 4.5, with implicit differ
 equation.
 
 State x = (q, q̇), control u = the tip moments (M̃x, M̃y) in N m (eqs 4.65–4.67, with F = N_θ(L) for
-full-span layers, SPEC.md §5; the sign of W is immaterial, we take u positive along θ):
+full-span layers, docs/theory.md §5; the sign of W is immaterial, we take u positive along θ):
 
 .. math::
 

@@ -1,6 +1,6 @@
 r"""Orthotropic ply materials: engineering constants → 3-D stiffness → reduced stiffness.
 
-Conventions (thesis Appendix A, SPEC.md §2). Material axes 1 (fibre), 2 (in-plane transverse),
+Conventions (thesis Appendix A, docs/theory.md §2). Material axes 1 (fibre), 2 (in-plane transverse),
 3 (through the thickness). Poisson ratios are the *major* ones, :math:`\varepsilon_j = -\nu_{ij}\sigma_i/E_i`,
 so the compliance in Voigt order (11, 22, 33, 23, 13, 12) is
 
@@ -185,7 +185,7 @@ GRAPHITE_EPOXY_TABLE_3_1 = transversely_isotropic_from_minor(
 
 #: The imperial source data of the same graphite-epoxy (Librescu & Song), converted exactly to SI:
 #: E11 = 30 Msi, E22 = E33 = 0.75 Msi, G12 = 0.45 Msi, G13 = G23 = 0.37 Msi, ν12 = ν13 = ν23 = 0.25,
-#: ρ = 1.43e-4 lbf s²/in⁴ (SPEC.md §4).
+#: ρ = 1.43e-4 lbf s²/in⁴ (docs/theory.md §4).
 GRAPHITE_EPOXY_IMPERIAL = orthotropic(
     E1=30e6 * PSI, E2=0.75e6 * PSI, E3=0.75e6 * PSI,
     G12=0.45e6 * PSI, G13=0.37e6 * PSI, G23=0.37e6 * PSI,

@@ -148,7 +148,7 @@ def modes(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: i
     Args:
         beam: the design (:class:`~jaxbeam.beam.Beam`).
         n_terms: basis functions per field (static). ω1, ω2 converge by 5, ω3 by 7, the 4th needs ≥ 9;
-            10 is converged to 1e-5 for the thesis's box beam (SPEC.md §3).
+            10 is converged to 1e-5 for the thesis's box beam (docs/theory.md §3).
         model: ``"shearable"`` (default, the thesis's model), ``"unshearable"``, ``"extension-twist"`` or
             ``"full"`` (static).
         n_gauss: Gauss points per wall for the contour integrals (static).

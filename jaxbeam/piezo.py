@@ -1,9 +1,9 @@
 r"""Piezoelectric layers as wall plies; boundary-moment sensor/actuator channels → C11, C22, K_c.
 
-Thesis chapter 4 (eqs 4.1–4.3, 4.21–4.36) with SPEC.md §5's corrections.
+Thesis chapter 4 (eqs 4.1–4.3, 4.21–4.36) with docs/theory.md §5's corrections.
 
 **Materials.** A thin piezoceramic layer poled through its thickness (along n), in plane stress
-(σ_nn = 0), has the reduced constants (SPEC.md §5)
+(σ_nn = 0), has the reduced constants (docs/theory.md §5)
 
 .. math::
 
@@ -13,7 +13,7 @@ Thesis chapter 4 (eqs 4.1–4.3, 4.21–4.36) with SPEC.md §5's corrections.
 
 (PZT-4: ē31 = −14.96 C/m², ε̄33 = 7.60e-9 F/m, Q11 = 91.0 GPa). Its elastic part is an ordinary
 :class:`~jaxbeam.materials.Orthotropic` ply whose engineering constants reproduce the full stiffness c_ij,
-so the layer enters A, B, D, K_ij and the mass terms m0, m1, m2 like any ply (SPEC.md §5: the layers
+so the layer enters A, B, D, K_ij and the mass terms m0, m1, m2 like any ply (docs/theory.md §5: the layers
 change M and K even at zero gain).
 
 **Channels.** Each layer spans the whole length and acts as a collocated sensor and actuator of one
@@ -48,7 +48,7 @@ M̃x = −k C11 θx(L) with (eqs 4.28–4.29)
     C_{11} = \frac{C_{M_x} C^S_x}{h_a},\qquad C_{22} = \frac{C_{M_y} C^S_y}{h_a}\qquad [\mathrm{N\,m/rad}],
 
 which for one layer covering the contour with no hoop coupling reduces to
-C11 = ē31² h_p (∮|y| ds)² / (ε̄33 L ∮ds) (SPEC.md §5). The control matrix (eq 4.36, lost from the
+C11 = ē31² h_p (∮|y| ds)² / (ε̄33 L ∮ds) (docs/theory.md §5). The control matrix (eq 4.36, lost from the
 thesis text) is
 
 .. math::
@@ -122,7 +122,7 @@ def piezo_material(*, c11, c12, c13, c33, c44, e31, e33, eps33S, rho) -> PiezoMa
     """A poled piezoceramic from its full constants: stiffness c_ij at constant field (Pa), stress
     constants e31, e33 (C/m²), clamped permittivity ε33^S (F/m), density (kg/m³).
 
-    The reduced ē31 = e31 − c13 e33/c33 and ε̄33 = ε33^S + e33²/c33 (SPEC.md §5); the engineering
+    The reduced ē31 = e31 − c13 e33/c33 and ε̄33 = ε33^S + e33²/c33 (docs/theory.md §5); the engineering
     constants come from inverting the stiffness, so Q11 = c11 − c13²/c33 as for any ply.
     """
     vals = dict(c11=c11, c12=c12, c13=c13, c33=c33, c44=c44, e31=e31, e33=e33, eps33S=eps33S, rho=rho)
@@ -160,7 +160,7 @@ PZT4 = piezo_material(
     e31=-5.202, e33=15.101, eps33S=5.62e-9, rho=7498.0,
 )
 
-#: PZT-5H, thesis Table 4.1 with SPEC.md §6's corrections: E = 63 GPa (not 6.3), ν = 0.28, G = 24.8 GPa,
+#: PZT-5H, thesis Table 4.1 with docs/theory.md §6's corrections: E = 63 GPa (not 6.3), ν = 0.28, G = 24.8 GPa,
 #: ρ = 7600 kg/m³, d31 = −166e-12 m/V, ε̄ = 1.593e-8 F/m; ē31 = d31 Q11 = −11.35 C/m²
 #: (Q11 = E/(1 − ν²) = 68.36 GPa).
 _PZT5H_E, _PZT5H_NU = 63e9, 0.28
@@ -507,7 +507,7 @@ def channel_coefficients(
 def tip_rotation_vectors(model: str, n_terms: int, length) -> jax.Array:
     """F = [F_x, F_y] (N×2): θx(L) = F_xᵀ q, θy(L) = F_yᵀ q for the model's Galerkin coordinates.
 
-    For the shearable and full models F_x = N_θx(1) in the θx block (SPEC.md §5); for the unshearable
+    For the shearable and full models F_x = N_θx(1) in the θx block (docs/theory.md §5); for the unshearable
     model θx = −v_P', so F_x = −N'_vP(1)/L.
     """
     spec = get_model(model)
@@ -533,7 +533,7 @@ def tip_rotation_vectors(model: str, n_terms: int, length) -> jax.Array:
 
 
 def control_matrix(c: jax.Array, F: jax.Array) -> jax.Array:
-    """K_C = C11 F_x F_xᵀ + C22 F_y F_yᵀ (eq 4.36 as SPEC.md §5 restores it), N m/rad in q units."""
+    """K_C = C11 F_x F_xᵀ + C22 F_y F_yᵀ (eq 4.36 as docs/theory.md §5 restores it), N m/rad in q units."""
     return (F * c[None, :]) @ F.T
 
 
@@ -542,7 +542,7 @@ def control_matrix(c: jax.Array, F: jax.Array) -> jax.Array:
 #: Default layouts of the thesis's example beams (PZT-4, both channels, on the outer surface):
 #:
 #: * ``"diamond-wing"``: a flap layer and a chord layer, each 0.5 mm, on all four walls (every diamond wall
-#:   has a definite sign of x and of y); chord outermost. 1 mm of PZT-4 in all (SPEC.md §5).
+#:   has a definite sign of x and of y); chord outermost. 1 mm of PZT-4 in all (docs/theory.md §5).
 #: * ``"box-beam"``: a 0.1 mm flap layer on the flanges (walls 1 and 3, y = ±d) and a 0.1 mm chord layer on
 #:   the webs (walls 0 and 2, x = ±b): the classical Librescu–Song arrangement.
 DEFAULT_LAYOUTS = {

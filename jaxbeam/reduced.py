@@ -6,7 +6,7 @@ The full closed-loop problem of :mod:`jaxbeam.closed_loop` (eq 4.35)
 
     M\ddot q + F\,\mathrm{diag}(K_v C)\,F^T \dot q + \big(K + F\,\mathrm{diag}(K_p C)\,F^T\big) q = 0
 
-has 2N states, and its non-symmetric ``eigvals`` dominates the forward time (SPEC.md §8). Here it is
+has 2N states, and its non-symmetric ``eigvals`` dominates the forward time (docs/theory.md §8). Here it is
 projected onto the lowest m undamped modes Φ_m **plus 2p static-correction vectors**: the static responses
 to the two tip moments K⁻¹F and p − 1 further Krylov orders (K⁻¹M)ᵏK⁻¹F, with their Φ_m components
 removed (mode acceleration / static correction, generalised to higher order). Plain truncation to Φ_m is
@@ -56,10 +56,10 @@ cluster (the diamond's exact double frequencies) — Φ_mᵀF enters only throug
 eigenvalues, and Φ_r only through Φ_r f(Ω_r) Φ_rᵀ — provided the cut between retained and truncated modes
 does not split a cluster (use an even ``n_modes`` for doubly symmetric sections). With the cluster-safe
 rule of :func:`~jaxbeam.eigen.eigh_safe` the gradients are then finite and exact at repeated eigenvalues.
-JAX cannot differentiate ``eig``; ``eigvals`` is used (SPEC.md §8).
+JAX cannot differentiate ``eig``; ``eigvals`` is used (docs/theory.md §8).
 
 References: Yildiz (2015) eqs 4.35–4.45; R. R. Craig & A. J. Kurdila, *Fundamentals of Structural
-Dynamics*, 2nd ed., Wiley 2006, §14.6 (mode-acceleration / static correction); SPEC.md §5, §8.
+Dynamics*, 2nd ed., Wiley 2006, §14.6 (mode-acceleration / static correction); docs/theory.md §5, §8.
 """
 
 from __future__ import annotations

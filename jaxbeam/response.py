@@ -3,7 +3,7 @@ r"""Impulse response of the adaptive beam by the complex eigensystem (thesis sec
 A unit impulse P δ(t) (1 N s) applied at the tip, flapwise (along y, on v0) or chordwise (along x, on u0),
 puts the beam at rest into the state q(0) = 0, M q̇(0) = N_f(L) (the virtual work P δf(L)). The free
 response of ẋ = A x (eq 4.37 with Q = 0 for t > 0) is then, with A = V Λ V⁻¹ (non-proportional damping
-is exact this way, SPEC.md §5),
+is exact this way, docs/theory.md §5),
 
 .. math::
 

@@ -1,6 +1,6 @@
 r"""Closed single-cell thin-walled sections: mid-line polygon + wall laminates → a_ij, b_i.
 
-The mid-line is any simple, counter-clockwise polygon (SPEC.md §1): the contour coordinate s runs
+The mid-line is any simple, counter-clockwise polygon (docs/theory.md §1): the contour coordinate s runs
 counter-clockwise, the outward normal is (dy/ds, −dx/ds), and a point off the mid-line is
 X = x + n dy/ds, Y = y − n dx/ds (eq 2.53). On each wall
 
@@ -53,7 +53,7 @@ unit length ½q̇ᵀ μ q̇ has
 
 whose entries are the b_i combinations of eqs 2.57–2.64 (e.g. μ_{θxθx} = b4 + b14) for symmetric walls
 (m1 = 0) and stay exact otherwise. The 18 b_i themselves are returned as listed in Table A.1 plus the odd
-ones of SPEC.md §7 (b12 is taken as ∮m1 dy/ds by the pattern of b11; the thesis prints m0, which makes it
+ones of docs/theory.md §7 (b12 is taken as ∮m1 dy/ds by the pattern of b11; the thesis prints m0, which makes it
 vanish identically — both are zero for a uniform wall).
 
 Contour integrals are evaluated by Gauss–Legendre quadrature on each straight wall; every integrand is a

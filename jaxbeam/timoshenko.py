@@ -2,7 +2,7 @@ r"""Solid rectangular piezo-laminated Timoshenko beam with proportional feedback
 
 A cantilever (clamped at x = 0, free at x = L) of width c made of a laminate with PZT-5H sensor/actuator
 layers on its faces; a sensor's voltage drives the opposite actuator, which adds the induced bending
-moment :math:`F_{11} = G\bar f(\phi' + s\,u_0'/h_0)` (thesis text after eq 4.49; SPEC.md §6).
+moment :math:`F_{11} = G\bar f(\phi' + s\,u_0'/h_0)` (thesis text after eq 4.49; docs/theory.md §6).
 
 Governing equations (eqs 4.56–4.58, free vibration, :math:`e^{i\omega t}`), x along the span:
 
@@ -28,8 +28,8 @@ Section constants (eqs 2.30–2.33 of the wall laminate times the width c, eq 4.
     A_{55} = k^2 c\sum_k \bar Q^{(k)}_{xn} t_k,\ k^2 = 5/6,\quad
     (I_1, I_2, I_3) = c\int\rho\,(1, n, n^2)\,dn,
 
-with the plane-stress reduced stiffness (SPEC.md §6: Q11 of PZT-5H = 68.36 GPa). The feedback constant
-(SPEC.md §6) is :math:`\bar f = c\,e_{31}^2 t_s h_a h_s/\bar\varepsilon_{33}`, :math:`e_{31} = d_{31}Q_{11}`
+with the plane-stress reduced stiffness (docs/theory.md §6: Q11 of PZT-5H = 68.36 GPa). The feedback constant
+(docs/theory.md §6) is :math:`\bar f = c\,e_{31}^2 t_s h_a h_s/\bar\varepsilon_{33}`, :math:`e_{31} = d_{31}Q_{11}`
 of the PZT, t_s the sensor thickness and h_a, h_s the distances of the actuator and sensor mid-surfaces
 from the laminate mid-plane (both h0 = 0.354 mm for the built-in lay-ups: f̄ = 5.146e-3 N m²).
 
@@ -61,11 +61,11 @@ Rayleigh beam). In that limit every symmetric-lay-up frequency scales exactly as
 f_n(G) = f_n(0)√(1 + G f̄/D11); the Timoshenko model departs from the law by up to ~3e-4 (3rd mode),
 because raising D_g at fixed A55 raises the shear parameter D_g/(A55 L²). The shear-rigid model
 reproduces all six symmetric Analytic values of Tables 4.2–4.4 to their printed rounding; the Timoshenko
-model is within 0.06 % of them (SPEC.md §6: "A55's effect is below 0.06 %").
+model is within 0.06 % of them (docs/theory.md §6: "A55's effect is below 0.06 %").
 
 All quantities SI: m, kg, Pa, N, N m, N m², rad/s (Hz only where the name says so).
 
-References: E. Yildiz, M.Sc. thesis (2015), sec. 4.4.1, eqs 4.46–4.58, Tables 4.1–4.7; SPEC.md §6.
+References: E. Yildiz, M.Sc. thesis (2015), sec. 4.4.1, eqs 4.46–4.58, Tables 4.1–4.7; docs/theory.md §6.
 """
 
 from __future__ import annotations
@@ -111,8 +111,8 @@ GRAPHITE_EPOXY_TABLE_4_1 = orthotropic(
     nu12=0.3, nu13=0.3, nu23=0.3, rho=1560.0,
 )
 
-#: PZT-5H of Table 4.1 with E = 63 GPa (the printed 6.3 GPa is a typo: Q11 = 68.36 GPa, SPEC.md §6);
-#: G = 24.8 GPa in every plane (SPEC.md §6 uses it for A55). Treated as in-plane isotropic.
+#: PZT-5H of Table 4.1 with E = 63 GPa (the printed 6.3 GPa is a typo: Q11 = 68.36 GPa, docs/theory.md §6);
+#: G = 24.8 GPa in every plane (docs/theory.md §6 uses it for A55). Treated as in-plane isotropic.
 PZT5H_TABLE_4_1 = orthotropic(
     E1=63e9, E2=63e9, E3=63e9, G12=24.8e9, G13=24.8e9, G23=24.8e9,
     nu12=0.28, nu13=0.28, nu23=0.28, rho=7600.0,
@@ -125,7 +125,7 @@ PZT_PLY = 0.2e-3  # m
 WIDTH = 0.0254  # m
 LENGTH = 0.254  # m
 
-#: Built-in lay-ups, listed **top to bottom** in the thesis's beam angles (Figure 4.2; SPEC.md §6).
+#: Built-in lay-ups, listed **top to bottom** in the thesis's beam angles (Figure 4.2; docs/theory.md §6).
 LAYUPS: dict[str, tuple[str, ...]] = {
     "symmetric": ("PZT", "0", "90", "90", "0", "PZT"),
     "nonsymmetric": ("PZT", "0", "90", "0", "90", "PZT"),
@@ -264,7 +264,7 @@ def check_timoshenko_beam(beam: TimoshenkoBeam) -> None:
 
 
 def e31(beam: TimoshenkoBeam) -> jax.Array:
-    """Piezoelectric stress constant e31 = d31 Q11 of the actuator ply, C/m² (SPEC.md §6: −11.35)."""
+    """Piezoelectric stress constant e31 = d31 Q11 of the actuator ply, C/m² (docs/theory.md §6: −11.35)."""
     mat = jax.tree.map(lambda v: v[beam.actuator_ply], beam.laminate.material)
     Q, _ = reduced_stiffness(mat)
     return beam.d31 * Q[0, 0]
@@ -272,7 +272,7 @@ def e31(beam: TimoshenkoBeam) -> jax.Array:
 
 @jax.jit
 def section_constants(beam: TimoshenkoBeam) -> TimoshenkoSection:
-    """A11, B11, D11, A55, I1, I2, I3 (eqs 2.30–2.33, 4.49, times the width) and f̄, h0 (SPEC.md §6)."""
+    """A11, B11, D11, A55, I1, I2, I3 (eqs 2.30–2.33, 4.49, times the width) and f̄, h0 (docs/theory.md §6)."""
     ls = laminate_stiffness(beam.laminate)
     c = beam.width
     n = ply_interfaces(beam.laminate)
@@ -622,7 +622,7 @@ def timoshenko_frequencies(
         n_modes: number of frequencies (static, ≥ 1).
         method: ``"exact"`` (transfer-matrix determinant, eqs 4.56–4.58) or ``"galerkin"``.
         sign: s in F11 = G f̄ (φ' + s u0'/h0): +1 reproduces the thesis's Analytic/DTM columns,
-            −1 Ref. [21] (SPEC.md §6); 0 drops the u0 term.
+            −1 Ref. [21] (docs/theory.md §6); 0 drops the u0 term.
         n_terms: Galerkin functions per field (static; ignored by ``"exact"``).
         shear_deformation: False for the shear-rigid (A55 → ∞) limit.
 
@@ -640,5 +640,5 @@ def timoshenko_frequencies(
 
 def timoshenko_frequencies_hz(beam: TimoshenkoBeam, gain=0.0, n_modes: int = 3, method: str = "exact",
                               **kwargs) -> jax.Array:
-    """:func:`timoshenko_frequencies` in Hz (f = ω/2π), the unit of Tables 4.2–4.7 (SPEC.md §6)."""
+    """:func:`timoshenko_frequencies` in Hz (f = ω/2π), the unit of Tables 4.2–4.7 (docs/theory.md §6)."""
     return timoshenko_frequencies(beam, gain, n_modes, method, **kwargs) / (2.0 * jnp.pi)

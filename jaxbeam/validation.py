@@ -1,4 +1,4 @@
-"""Reproduction of the published numbers the project can check (SPEC.md §9), as comparison rows.
+"""Reproduction of the published numbers the project can check (docs/theory.md §9), as comparison rows.
 
 Each row: ``table``, ``case``, ``quantity``, ``ours``, ``published``, ``column``, ``tolerance`` (relative;
 ``None`` = reported, not checked), ``error`` (relative) and ``ok``. The published values ship with the

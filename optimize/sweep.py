@@ -1,7 +1,7 @@
 """Batched design sweeps: full-factorial grids and Latin hypercubes, evaluated in fixed-size chunks with
 ``vmap``, on one process or spread over worker processes, with progress and CSV/NPZ output.
 
-Why this shape (SPEC.md §8):
+Why this shape (docs/theory.md §8):
 
 * **Chunks of one fixed size.** A jitted, vmapped function recompiles for every new batch size, and
   ``vmap`` over 10⁶ designs does not fit in memory; every chunk is padded to ``chunk`` designs (the last

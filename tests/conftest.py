@@ -1,7 +1,7 @@
 """Shared test set-up.
 
 ``jaxbeam`` is imported first, before anything else touches JAX: the import enables float64 and sets
-``PJRT_NPROC=1`` before JAX creates its CPU client (SPEC.md §8). Every test module relies on it.
+``PJRT_NPROC=1`` before JAX creates its CPU client (docs/theory.md §8). Every test module relies on it.
 """
 
 import jaxbeam  # noqa: I001  (must come first: x64 and the PJRT_NPROC guard)

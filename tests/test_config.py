@@ -1,4 +1,4 @@
-"""Process-wide configuration applied by ``import jaxbeam`` (jaxbeam/_config.py, SPEC.md §8)."""
+"""Process-wide configuration applied by ``import jaxbeam`` (jaxbeam/_config.py, docs/theory.md §8)."""
 
 import os
 import subprocess

@@ -194,7 +194,7 @@ def test_frequencies_converge_from_above(box30, model):
     w16 = np.asarray(freqs_jit(a, mu, L, model, 16))[:4]
     assert np.all(w16 <= prev * (1 + 1e-11))
     if model != "extension-twist":
-        # bending: n = 10 is converged to 1e-5 (SPEC.md §3; the 4 lowest of "full" are bending modes)
+        # bending: n = 10 is converged to 1e-5 (docs/theory.md §3; the 4 lowest of "full" are bending modes)
         assert np.all(np.abs(prev / w16 - 1) < 1e-5), prev / w16 - 1
     else:
         # restrained-warping torsion has a root boundary layer of length sqrt(a66/a77) ≈ 0.013 L, which the

@@ -74,7 +74,7 @@ def test_check_grads_through_whole_chain(group):
 
 def test_material_gradient_is_zero_only_for_constants_plane_stress_ignores():
     # plane-stress Q depends on E1, E2, G12, nu12 only and G13, G23 enter the transverse shear; E3, nu13 and
-    # nu23 do not enter the model at all (SPEC.md §2), so their derivatives are exactly zero
+    # nu23 do not enter the model at all (docs/theory.md §2), so their derivatives are exactly zero
     s = SLICES["material"]
     sens = {}
     for i, f in enumerate(FIELDS):

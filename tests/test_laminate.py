@@ -144,7 +144,7 @@ def test_hoop_free_stiffness_is_schur_complement(ochsner):
     K_ref = np.linalg.inv(np.linalg.inv(full)[1:, 1:])
     K = np.asarray(hoop_free_stiffness(ls))
     np.testing.assert_allclose(K, K_ref, rtol=1e-9, atol=1e-9 * np.abs(K_ref).max())
-    # axial stiffness K11 = A22 - A12²/A11, K44 = D22 - B12²/A11 (SPEC.md §2)
+    # axial stiffness K11 = A22 - A12²/A11, K44 = D22 - B12²/A11 (docs/theory.md §2)
     assert K[0, 0] == pytest.approx(A[1, 1] - A[0, 1] ** 2 / A[0, 0], rel=1e-12)
     assert K[2, 2] == pytest.approx(D[1, 1] - B[0, 1] ** 2 / A[0, 0], rel=1e-12)
     assert np.all(np.linalg.eigvalsh(K / np.sqrt(np.outer(np.diag(K), np.diag(K)))) > 0)

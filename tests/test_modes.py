@@ -49,11 +49,11 @@ def test_energy_shares_sum_to_one(box_modes):
 
 def test_labels_reveal_table_3_2_mislabelled_column(box_modes):
     # the thesis's second "horizontal" value is the 4th-lowest frequency, which is the 3rd flapwise mode
-    # for 0–75°; only at 90° is the 4th-lowest the 2nd chordwise mode (SPEC.md §4)
+    # for 0–75°; only at 90° is the 4th-lowest the 2nd chordwise mode (docs/theory.md §4)
     for th in (0.0, 30.0, 75.0):
         assert box_modes[th].labels()[:4] == ["flapwise", "chordwise", "flapwise", "flapwise"], th
     assert box_modes[90.0].labels()[:4] == ["flapwise", "chordwise", "flapwise", "chordwise"]
-    # at 75° the first chordwise mode is strongly coupled: only ~81 % chordwise (SPEC.md §3)
+    # at 75° the first chordwise mode is strongly coupled: only ~81 % chordwise (docs/theory.md §3)
     assert float(box_modes[75.0].shares[1, 1]) == pytest.approx(0.81, abs=0.01)
     assert float(box_modes[0.0].shares[1, 1]) > 1 - 1e-9  # uncoupled at 0°
 

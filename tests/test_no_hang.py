@@ -1,4 +1,4 @@
-"""No deadlock: batched jit + vmap + grad pipelines with only ``import jaxbeam`` (SPEC.md §8).
+"""No deadlock: batched jit + vmap + grad pipelines with only ``import jaxbeam`` (docs/theory.md §8).
 
 jaxlib 0.10.2's CPU LAPACK kernels can hang forever when two run at once on a small CPU; the package sets
 ``PJRT_NPROC=1`` before JAX creates its client. The pipeline runs in a fresh interpreter *without*

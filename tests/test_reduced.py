@@ -1,7 +1,7 @@
 """The reduced closed-loop solver (jaxbeam.reduced) against the full 2N-state solution.
 
 Pipelines with eigh → state matrix → eigvals can hit the 2-core LAPACK deadlock without PJRT_NPROC=1
-(SPEC.md §8); conftest imports jaxbeam first, which sets it.
+(docs/theory.md §8); conftest imports jaxbeam first, which sets it.
 """
 
 import jax

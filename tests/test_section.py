@@ -118,7 +118,7 @@ def test_box_with_unequal_walls_centroid_bredt_torsion(aluminium):
 
 
 def test_cus_box_couplings_a25_minus_a34():
-    # CUS [θ]6: a25 = ∮K12 x dy/ds = K12 Ω and a34 = -K12 Ω, a17 = K12 ∮ψ ds = 2 K12 Ω (SPEC.md §2)
+    # CUS [θ]6: a25 = ∮K12 x dy/ds = K12 Ω and a34 = -K12 Ω, a17 = K12 ∮ψ ds = 2 K12 Ω (docs/theory.md §2)
     b = jaxbeam.box_beam_table_3_1(30.0)
     lam = b.walls
     s = section_jit(b.points, lam)

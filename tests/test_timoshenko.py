@@ -37,7 +37,7 @@ def hz(beam, G, method="exact", **kw):
 
 def test_table_4_1_reduced_stiffness_and_axis_mapping():
     Q, _ = reduced_stiffness(tb.PZT5H_TABLE_4_1)
-    assert float(Q[0, 0]) == pytest.approx(68.36e9, rel=1e-4)  # SPEC.md §6 check (E = 63 GPa, not 6.3)
+    assert float(Q[0, 0]) == pytest.approx(68.36e9, rel=1e-4)  # docs/theory.md §6 check (E = 63 GPa, not 6.3)
     Qh, _ = reduced_stiffness(tb.GRAPHITE_EPOXY_TABLE_4_1)
     assert float(Qh[0, 0]) == pytest.approx(145.7e9, rel=1e-3)
     assert float(Qh[1, 1]) == pytest.approx(9.708e9, rel=1e-3)
@@ -46,7 +46,7 @@ def test_table_4_1_reduced_stiffness_and_axis_mapping():
     Qbar90, Qs90 = rotated_reduced_stiffness(tb.GRAPHITE_EPOXY_TABLE_4_1, jnp.deg2rad(0.0))
     assert float(Qbar0[1, 1]) == pytest.approx(float(Qh[0, 0]), rel=1e-12)
     assert float(Qbar90[1, 1]) == pytest.approx(float(Qh[1, 1]), rel=1e-12)
-    # span–thickness shear: G13 for beam-0°, G23 for beam-90° (SPEC.md §6)
+    # span–thickness shear: G13 for beam-0°, G23 for beam-90° (docs/theory.md §6)
     assert float(Qs0[0, 0]) == pytest.approx(7.1e9, rel=1e-12)
     assert float(Qs90[0, 0]) == pytest.approx(5.92e9, rel=1e-12)
 
@@ -57,7 +57,7 @@ def test_fbar_e31_h0_and_d11_over_fbar(beams):
         assert float(tb.e31(beam)) == pytest.approx(-11.35, abs=5e-3)
         assert float(sec.h0) == pytest.approx(0.354e-3, rel=1e-12)
         assert float(tb.fbar(beam)) == pytest.approx(5.146e-3, rel=1e-4)
-        # D11/f̄ = 24.30 and 21.55: the largest gains in the tables (SPEC.md §6)
+        # D11/f̄ = 24.30 and 21.55: the largest gains in the tables (docs/theory.md §6)
         assert round(float(tb.d11(beam) / tb.fbar(beam)), 2) == pytest.approx(G_MAX[name], abs=1e-9)
     sym, non = (tb.section_constants(beams[k]) for k in ("symmetric", "nonsymmetric"))
     assert abs(float(sym.B11)) < 1e-9 * float(sym.A11) * 1e-3  # symmetric: B11 = 0

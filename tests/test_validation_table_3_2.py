@@ -1,4 +1,4 @@
-"""Validation against the thesis: Table 3.2 box-beam frequencies and SPEC.md §2's debug constants."""
+"""Validation against the thesis: Table 3.2 box-beam frequencies and docs/theory.md §2's debug constants."""
 
 import csv
 from importlib import resources
@@ -52,14 +52,14 @@ def test_table_3_2_imperial_source_constants_n7(theta, errors):
 
 
 def test_angle_sign_does_not_matter():
-    # ±θ give identical frequencies (SPEC.md §1)
+    # ±θ give identical frequencies (docs/theory.md §1)
     w_p = np.asarray(jaxbeam.frequencies(jaxbeam.box_beam_table_3_1(30.0), n_terms=12))
     w_m = np.asarray(jaxbeam.frequencies(jaxbeam.box_beam_table_3_1(-30.0), n_terms=12))
     np.testing.assert_allclose(w_m[:12], w_p[:12], rtol=1e-12)  # the resolved low modes
     np.testing.assert_allclose(w_m, w_p, rtol=1e-8)  # all, up to rounding of the highest
 
 
-# SPEC.md §2: box of Table 3.1 at θ = 45°, printed SI constants
+# docs/theory.md §2: box of Table 3.1 at θ = 45°, printed SI constants
 DEBUG_A = {(2, 2): 52.0998, (3, 3): 4.41618, (4, 4): 4.12717e5, (5, 5): 1.87833e5, (2, 5): 722.145,
            (3, 4): -722.145, (1, 1): 7.2609e5, (1, 7): 1444.3}
 DEBUG_B = {1: 9.46465e-2, 4: 5.42775e-7, 5: 6.78468e-6, 14: 6.78468e-9, 15: 1.35694e-9}
