@@ -154,7 +154,7 @@ def piezo_material_reduced(*, elastic: Orthotropic, e31_bar, eps33_bar) -> Piezo
 
 
 #: PZT-4, thesis Table 4.8 (c11 = c22 = 139, c12 = 77.77, c13 = 74.30, c33 = 115, c44 = 25.59 GPa,
-#: ρ = 7498 kg/m³, e31 = −5.202, e33 = 15.101 C/m²) plus ε33^S = 5.62e-9 F/m (not in the thesis; SPEC §5).
+#: ρ = 7498 kg/m³, e31 = −5.202, e33 = 15.101 C/m²) plus ε33^S = 5.62e-9 F/m (not in the thesis; docs/theory.md §5).
 PZT4 = piezo_material(
     c11=139e9, c12=77.77e9, c13=74.30e9, c33=115e9, c44=25.59e9,
     e31=-5.202, e33=15.101, eps33S=5.62e-9, rho=7498.0,

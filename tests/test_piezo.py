@@ -16,7 +16,7 @@ pytestmark = pytest.mark.timeout(120)
 def test_pzt4_reduced_constants():
     m = pz.PZT4
     assert float(m.e31) == pytest.approx(-5.202 - 74.30 * 15.101 / 115, rel=1e-12)
-    assert float(m.e31) == pytest.approx(-14.96, abs=5e-3)  # SPEC §5
+    assert float(m.e31) == pytest.approx(-14.96, abs=5e-3)  # docs/theory.md §5
     assert float(m.eps33) == pytest.approx(5.62e-9 + 15.101**2 / 115e9, rel=1e-12)
     Q, Qs = reduced_stiffness(m.elastic)
     assert float(Q[0, 0]) == pytest.approx(139e9 - 74.30e9**2 / 115e9, rel=1e-10)
@@ -29,7 +29,7 @@ def test_pzt4_reduced_constants():
 def test_pzt5h_constants():
     m = pz.PZT5H
     Q, _ = reduced_stiffness(m.elastic)
-    assert float(Q[0, 0]) == pytest.approx(68.36e9, rel=1e-4)  # Table 4.1 (E = 63 GPa, SPEC §6)
+    assert float(Q[0, 0]) == pytest.approx(68.36e9, rel=1e-4)  # Table 4.1 (E = 63 GPa, docs/theory.md §6)
     assert float(m.e31) == pytest.approx(-11.35, abs=5e-3)
     assert float(m.eps33) == pytest.approx(1.593e-8)
 
@@ -43,7 +43,7 @@ def _contour(points):
 
 def test_c11_closed_form_centred_layer():
     """A layer at the wall's mid-surface on every wall: C11 = ē31² h (1 − A12/A11)^k (∮|y|ds)² / (ε̄33 L ∮ds),
-    k = 1 (eq 4.23 sensor) or 2 (hoop strain in the sensor too); SPEC §5's formula for A12 → 0."""
+    k = 1 (eq 4.23 sensor) or 2 (hoop strain in the sensor too); docs/theory.md §5's formula for A12 → 0."""
     b = jb.diamond_wing(20.0)
     h = 2e-4
     for hoop_sensor, k in ((False, 1), (True, 2)):
