@@ -43,7 +43,7 @@ def discretisation_from_args(args, design):
 
 
 def _cmd_variables(args) -> int:
-    from .parameters import parameters
+    from .parametrisation import parameters
 
     d = load_design_from_args(args)
     ps = parameters(d)
@@ -70,8 +70,19 @@ def _cmd_modes(args) -> int:
     f = np.asarray(m.frequencies)
     labels = m.labels()
     k = min(args.count, f.size)
+    conv = None
+    if args.convergence:
+        from .convergence import convergence
+
+        conv = convergence(d, discretisation=disc, n_modes=k, piezo=False)  # modes: the host beam
     if args.json:
-        print(json.dumps({"frequencies_rad_s": f[:k].tolist(), "labels": labels[:k], "n_terms": args.n_terms, "model": args.model}))
+        from .provenance import provenance
+
+        out = {"frequencies_rad_s": f[:k].tolist(), "labels": labels[:k], "n_terms": args.n_terms, "model": args.model}
+        if conv is not None:
+            out["convergence"] = conv.as_dict()
+        out["provenance"] = provenance("jaxbeam modes", model=disc.model, n_terms=disc.n_terms, design=d.source)
+        print(json.dumps(out))
         return 0
     print(f"{d.source}: {args.model} model, n_terms = {args.n_terms}")
     print(f"{'mode':>4}  {'omega (rad/s)':>14}  {'f (Hz)':>12}  label        energy shares ({', '.join(m.groups)})")
@@ -79,6 +90,10 @@ def _cmd_modes(args) -> int:
     for i in range(k):
         sh = " ".join(f"{s:5.3f}" for s in shares[i])
         print(f"{i + 1:>4}  {f[i]:14.4f}  {f[i] / (2 * np.pi):12.4f}  {labels[i]:<11}  {sh}")
+    if conv is not None:
+        print(f"convergence, n_terms {disc.n_terms} -> {disc.n_terms + 2}: relative frequency change "
+              + ", ".join(f"{c:.1e}" for c in conv.frequency_change)
+              + ("  (converged to 1e-5)" if conv.converged else "  (NOT converged to 1e-5: raise --n-terms)"))
     return 0
 
 
@@ -146,6 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"],
                    help="Galerkin model (default [analysis], else shearable)")
     p.add_argument("--count", type=int, default=8, help="how many of the lowest modes to list (default 8)")
+    p.add_argument("--convergence", action="store_true", help="also report the change from n_terms to n_terms + 2")
     p.set_defaults(func=_cmd_modes)
 
     p = sub.add_parser("section", help="cross-section constants a_ij, b_i, area, perimeter")

@@ -91,7 +91,18 @@ def _cmd_closed_loop(args) -> int:
         "max_real_part": float(r.max_real_part),
         "non_oscillatory_eigenvalues": [[float(v.real), float(v.imag)] for v in lam[~osc]],
     }
+    conv = None
+    if args.convergence:
+        from .convergence import convergence
+        from .discretisation import Discretisation
+
+        conv = convergence(beam, layout, discretisation=Discretisation(model, st.n_terms), gains=st.gains,
+                           n_modes=st.n_modes)
+        out["convergence"] = conv.as_dict()
     if args.json:
+        from .provenance import provenance
+
+        out["provenance"] = provenance("jaxbeam closed-loop", model=model, n_terms=st.n_terms)
         print(json.dumps(out, indent=2))
         return 0
     print(f"{label}: C11 = {out['c11']:.6g} N m/rad, C22 = {out['c22']:.6g} N m/rad, "
@@ -101,6 +112,11 @@ def _cmd_closed_loop(args) -> int:
         print(f"{i:>4} {lab:<10} {re:14.6g} {im:14.6g} {xi:10.5f}")
     for re, _ in out["non_oscillatory_eigenvalues"]:
         print(f"   - real       {re:14.6g} {'':>14} {'':>10}")
+    if conv is not None:
+        print(f"convergence, n_terms {st.n_terms} -> {st.n_terms + 2}: damping change (absolute) "
+              + ", ".join(f"{c:.1e}" for c in conv.damping_change) + "; frequency change (relative) "
+              + ", ".join(f"{c:.1e}" for c in conv.damped_frequency_change)
+              + ("  (converged to 1e-5)" if conv.converged else "  (NOT converged to 1e-5: raise --n-terms)"))
     return 0
 
 
@@ -145,8 +161,6 @@ def _cmd_response(args) -> int:
     from .response import impulse_response
 
     label, beam, layout, st, model = _load(args, args.ply_angle)
-    if model != "shearable":
-        raise ValueError(f"response supports the shearable model only (the design asks for {model!r}); pass --model shearable")
     if not args.t_end > 0:
         raise ValueError(f"--t-end={args.t_end!r} s must be positive")
     if args.points < 2:
@@ -161,7 +175,7 @@ def _cmd_response(args) -> int:
         if law == "velocity" and not np.any(np.asarray(g.kv)):
             raise ValueError("--law velocity needs a non-zero --kv (or kv in [control])")
         r = impulse_response(beam, layout, t, law=law, g=g if law != "none" else gains(),
-                             weights=st.lqr, direction=args.direction, n_terms=st.n_terms)
+                             weights=st.lqr, direction=args.direction, n_terms=st.n_terms, model=model)
         hist[law] = (np.asarray(r.tip_deflection), np.asarray(r.tip_rotation))
         cols[f"{law}_deflection_m"] = hist[law][0]
         cols[f"{law}_rotation_rad"] = hist[law][1]
@@ -180,6 +194,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("closed-loop", help="closed-loop eigenvalues, damped frequencies, damping factors")
     _add_design_args(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--convergence", action="store_true", help="also report the change from n_terms to n_terms + 2")
     p.set_defaults(func=_cmd_closed_loop)
 
     p = subparsers.add_parser("gain-sweep", help="tracked frequencies and damping against K_p or K_v (Figs 4.6-4.11)")

@@ -48,19 +48,18 @@ import numpy as np
 
 from ._validation import require_finite, require_int_at_least, require_nonnegative
 from .beam import Beam, check_beam
+from .discretisation import Discretisation
 from .eigen import cluster_ids, generalized_eigh
-from .galerkin import assemble, get_model
+from .galerkin import get_model
 from .modes import _field_group_masks, share_out_labels
 from .piezo import (
     CHANNELS,
-    ChannelCoefficients,
     PiezoLayout,
     adaptive_beam,
-    channel_coefficients,
     check_layout,
     tip_rotation_vectors,
 )
-from .section import section_properties
+from .structure import Structure, structure_of
 
 # --- gains ---------------------------------------------------------------------------------------------
 
@@ -108,45 +107,16 @@ def check_gains(g: Gains) -> None:
 # --- the adaptive system -------------------------------------------------------------------------------
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class AdaptiveSystem:
-    """Galerkin matrices of the adaptive beam and its control inputs.
-
-    Attributes:
-        M, K: mass and stiffness of host + piezo plies (N×N), eqs 3.36–3.37.
-        F: tip-rotation vectors [F_x, F_y] (N×2): θx(L) = F_xᵀq, θy(L) = F_yᵀq.
-        c: (C11, C22), N m/rad; zero for a channel without a layer.
-        coefficients: the :class:`~jaxbeam.piezo.ChannelCoefficients`.
-        length: span L, m.
-        mass: total mass of host and piezo plies b1·L, kg.
-    """
-
-    M: jax.Array
-    K: jax.Array
-    F: jax.Array
-    c: jax.Array
-    coefficients: ChannelCoefficients
-    length: jax.Array
-    mass: jax.Array
-
-    @property
-    def Kc(self) -> jax.Array:
-        """Control matrix K_C = C11 F_x F_xᵀ + C22 F_y F_yᵀ."""
-        return (self.F * self.c[None, :]) @ self.F.T
+#: the assembled adaptive beam is the hub :class:`~jaxbeam.structure.Structure` (kept under its old name)
+AdaptiveSystem = Structure
 
 
 def adaptive_system(
     beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 2
-) -> AdaptiveSystem:
+) -> Structure:
     """M, K of the beam with its piezo plies, F and C11, C22 (jit-able; validate first with
-    :func:`check_design`)."""
-    ab = adaptive_beam(beam, layout)
-    sec = section_properties(ab.points, ab.walls, n_gauss=n_gauss)  # once, for M, K and the channels
-    M, K = assemble(sec.a, sec.mu, ab.length, model, n_terms)
-    F = tip_rotation_vectors(model, n_terms, beam.length)
-    cc = channel_coefficients(beam, layout, n_gauss=n_gauss, section=sec)
-    return AdaptiveSystem(M=M, K=K, F=F, c=cc.c, coefficients=cc, length=beam.length, mass=sec.b[0] * ab.length)
+    :func:`check_design`). Prefer :func:`jaxbeam.assemble_structure`, which validates and compiles."""
+    return structure_of(beam, layout, Discretisation(model, n_terms, n_gauss))
 
 
 def check_design(beam: Beam, layout: PiezoLayout, n_terms: int = 8, model: str = "shearable") -> None:
@@ -294,6 +264,9 @@ def closed_loop_of_system(sys: AdaptiveSystem, g: Gains, n_modes: int = 6) -> Cl
     return ClosedLoop(**eigen_summary(A, n_modes), c=sys.c, open_loop_frequencies=Om)
 
 
+_closed_loop_of_structure = jax.jit(closed_loop_of_system, static_argnames=("n_modes",))
+
+
 @partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_gauss"))
 def _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss):
     sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
@@ -301,31 +274,71 @@ def _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss):
 
 
 def closed_loop(
-    beam: Beam,
-    layout: PiezoLayout,
-    g: Gains,
+    beam,
+    layout=None,
+    g: Gains | None = None,
     *,
     n_terms: int = 8,
     n_modes: int = 6,
     model: str = "shearable",
     n_gauss: int = 2,
     check: bool = True,
+    solver: str = "full",
+    retained_modes: int | None = None,
+    static_orders: int | None = None,
 ) -> ClosedLoop:
     """Closed-loop eigenvalues, damped frequencies and damping factors of an adaptive beam.
 
+    Two call forms: ``closed_loop(structure, g, …)`` on an assembled :class:`~jaxbeam.structure.Structure`
+    (its discretisation is used), or ``closed_loop(beam, layout, g, …)`` on a host beam and its layout.
+
     Args:
-        beam: the host beam (:class:`~jaxbeam.beam.Beam`), without piezo plies.
-        layout: the piezo layers (:class:`~jaxbeam.piezo.PiezoLayout`).
-        g: :class:`Gains` (K_p dimensionless, K_v in s, per channel).
-        n_terms, model, n_gauss: Galerkin options (static).
+        beam: the assembled structure, or the host beam (:class:`~jaxbeam.beam.Beam`), without piezo plies.
+        layout: the piezo layers (:class:`~jaxbeam.piezo.PiezoLayout`) of a host beam.
+        g: :class:`Gains` (K_p dimensionless, K_v in s, per channel); default zero.
+        n_terms, model, n_gauss: Galerkin options (static; host-beam form only).
         n_modes: number of modes returned (static), ≤ 2N.
         check: validate concrete inputs first (skip inside your own jit/grad).
+        solver: ``"full"`` (the 2N-state reference) or ``"reduced"`` (the lowest ``retained_modes`` undamped
+            modes plus ``static_orders`` orders of static correction, :mod:`jaxbeam.reduced`; ~1e-8 of the
+            full damping at several times the speed).
 
     Returns:
         :class:`ClosedLoop`. At zero gain its damped frequencies equal the free-vibration frequencies of
         :func:`~jaxbeam.modes.modes` on the adaptive beam.
     """
+    if solver not in ("full", "reduced"):
+        raise ValueError(f"solver={solver!r} must be 'full' or 'reduced'")
     require_int_at_least("n_modes", n_modes, 1)
+    if isinstance(beam, Structure):
+        if isinstance(layout, Gains) and g is None:
+            layout, g = None, layout
+        if layout is not None:
+            raise ValueError("closed_loop(structure, g): the structure already holds its piezo layers")
+        g = gains() if g is None else g
+        if check:
+            check_gains(g)
+            present = np.asarray(beam.coefficients.present) if not isinstance(beam.coefficients.present, jax.core.Tracer) else None
+            if present is not None and not np.any(present):
+                raise ValueError("the structure has no piezo layers: assemble it from a design with [piezo]")
+        if solver == "full":
+            return _closed_loop_of_structure(beam, g, n_modes)
+        from .reduced import DEFAULT_N_MODES, DEFAULT_N_STATIC, _check_sizes, _reduced_of_structure
+
+        m = DEFAULT_N_MODES if retained_modes is None else retained_modes
+        p = DEFAULT_N_STATIC if static_orders is None else static_orders
+        _check_sizes(beam.M.shape[0], m, n_modes, p)
+        return _reduced_of_structure(beam, g, m, n_modes, p)
+    if g is None:
+        g = gains()
+    if solver == "reduced":
+        from .reduced import DEFAULT_N_MODES, DEFAULT_N_STATIC, reduced_closed_loop
+
+        return reduced_closed_loop(
+            beam, layout, g, n_terms=n_terms, n_modes=DEFAULT_N_MODES if retained_modes is None else retained_modes,
+            n_keep=n_modes, n_static=DEFAULT_N_STATIC if static_orders is None else static_orders, model=model,
+            n_gauss=n_gauss, check=check,
+        )
     if check:
         check_design(beam, layout, n_terms, model)
         check_gains(g)

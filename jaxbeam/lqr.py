@@ -312,7 +312,7 @@ def _lqr_jit(sys, weights, structure, n_modes):
 
 def lqr(
     beam,
-    layout,
+    layout=None,
     weights: LQRWeights | None = None,
     *,
     n_terms: int = 8,
@@ -322,14 +322,26 @@ def lqr(
 ) -> LQRResult:
     """Optimal LQR boundary-moment control of an adaptive beam (sec. 4.5).
 
+    Two call forms: ``lqr(structure, weights, …)`` on an assembled :class:`~jaxbeam.structure.Structure`,
+    or ``lqr(beam, layout, weights, …)`` on a host beam and its piezo layout.
+
     Validates the concrete design, finds its controllable modes (:func:`controllable_structure`) unless
     ``structure`` is given, and solves the Riccati equation on the controllable subspace. For gradients
     with respect to the design, call :func:`lqr_of_system` inside your function with a ``structure``
     computed once on the concrete design.
     """
+    from .structure import Structure
+
+    if isinstance(beam, Structure):
+        if isinstance(layout, LQRWeights) and weights is None:
+            layout, weights = None, layout
+        if layout is not None:
+            raise ValueError("lqr(structure, weights): the structure already holds its piezo layers")
+        sys = beam
+    else:
+        check_design(beam, layout, n_terms, model)
+        sys = adaptive_system(beam, layout, n_terms=n_terms, model=model)
     weights = lqr_weights() if weights is None else weights
-    check_design(beam, layout, n_terms, model)
-    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model)
     if structure is None:
         structure = controllable_structure(sys)
     return _lqr_jit(sys, weights, structure, n_modes)

@@ -123,17 +123,27 @@ def _field_group_masks(model: str, n_terms: int) -> np.ndarray:
     return masks
 
 
-@partial(jax.jit, static_argnames=("n_terms", "model", "n_gauss"))
-def _modes(beam: Beam, n_terms: int, model: str, n_gauss: int) -> Modes:
-    M, K = matrices(beam, n_terms=n_terms, model=model, n_gauss=n_gauss)
+def modes_of_matrices(M, K, length, model: str, n_terms: int) -> Modes:
+    """:class:`Modes` of assembled Galerkin matrices (traceable)."""
     lam, X = generalized_eigh(K, M)
     masks = jnp.asarray(_field_group_masks(model, n_terms))
     MX = M @ X
     shares = jnp.einsum("gi,ij,ij->jg", masks, X, MX)
     return Modes(
-        frequencies=jnp.sqrt(lam), eigenvalues=lam, vectors=X, shares=shares, length=beam.length,
+        frequencies=jnp.sqrt(lam), eigenvalues=lam, vectors=X, shares=shares, length=length,
         model=model, n_terms=n_terms,
     )
+
+
+@partial(jax.jit, static_argnames=("n_terms", "model", "n_gauss"))
+def _modes(beam: Beam, n_terms: int, model: str, n_gauss: int) -> Modes:
+    M, K = matrices(beam, n_terms=n_terms, model=model, n_gauss=n_gauss)
+    return modes_of_matrices(M, K, beam.length, model, n_terms)
+
+
+@jax.jit
+def _modes_of_structure(s) -> Modes:
+    return modes_of_matrices(s.M, s.K, s.length, s.discretisation.model, s.discretisation.n_terms)
 
 
 def matrices(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2):
@@ -142,11 +152,13 @@ def matrices(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss
     return assemble(sec.a, sec.mu, beam.length, model, n_terms)
 
 
-def modes(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2) -> Modes:
+def modes(beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2) -> Modes:
     """Natural frequencies and modes of a clamped-free thin-walled beam.
 
     Args:
-        beam: the design (:class:`~jaxbeam.beam.Beam`).
+        beam: the design (:class:`~jaxbeam.beam.Beam`), or an assembled
+            :class:`~jaxbeam.structure.Structure` (then its own discretisation is used and the keywords must
+            be left at their defaults).
         n_terms: basis functions per field (static). ω1, ω2 converge by 5, ω3 by 7, the 4th needs ≥ 9;
             10 is converged to 1e-5 for the thesis's box beam (docs/theory.md §3).
         model: ``"shearable"`` (default, the thesis's model), ``"unshearable"``, ``"extension-twist"`` or
@@ -159,6 +171,10 @@ def modes(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: i
     The design is validated when its values are concrete; inside ``jit``/``vmap``/``grad`` of a caller the
     checks are skipped, so validate a representative design first.
     """
+    from .structure import Structure
+
+    if isinstance(beam, Structure):
+        return _modes_of_structure(beam)
     require_int_at_least("n_terms", n_terms, 1)
     require_int_at_least("n_gauss", n_gauss, 1)
     get_model(model)

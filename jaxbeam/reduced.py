@@ -245,6 +245,13 @@ def reduced_closed_loop_of_design(
     return reduced_closed_loop_of_modes(lam, B, c, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
 
 
+@partial(jax.jit, static_argnums=(2, 3, 4))
+def _reduced_of_structure(s, g, n_modes, n_keep, n_static):
+    """Reduced closed loop of an assembled :class:`~jaxbeam.structure.Structure` (K-factor reduction of its
+    M, K; the design path :func:`reduced_closed_loop` uses the mass-normal form where it applies)."""
+    return reduced_closed_loop_of_system(s, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
+
+
 @partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_keep", "n_static", "n_gauss"))
 def _reduced_closed_loop(beam, layout, g, n_terms, model, n_modes, n_keep, n_static, n_gauss):
     return reduced_closed_loop_of_design(

@@ -134,7 +134,7 @@ def _system_and_lqr_gain(beam, layout, law, weights, n_terms, model):
 def impulse_response(
     beam,
     layout,
-    t,
+    t=None,
     *,
     law: str = "none",
     g: Gains | None = None,
@@ -146,14 +146,23 @@ def impulse_response(
     """Tip deflection and rotation after a unit tip impulse (1 N s), by the complex eigensystem.
 
     Args:
-        beam, layout: host beam and piezo layout.
+        beam, layout: host beam and piezo layout; or ``impulse_response(structure, t, …)`` on an assembled
+            :class:`~jaxbeam.structure.Structure`.
         t: times, s, (T,), ≥ 0.
         law: ``"none"``, ``"proportional"`` (uses ``g.kp``), ``"velocity"`` (``g.kv``) or ``"lqr"``
             (``weights``, default α = β = η = 1).
         direction: ``"flap"`` (force along y) or ``"chord"`` (along x).
     """
+    from .structure import Structure
+
     if law not in LAWS:
         raise ValueError(f"unknown control law {law!r}; choose one of {list(LAWS)}")
+    sys = None
+    if isinstance(beam, Structure):
+        if t is not None:
+            raise ValueError("impulse_response(structure, t, …): give the times second")
+        sys, t = beam, layout
+        n_terms, model = sys.discretisation.n_terms, sys.discretisation.model
     t = jnp.atleast_1d(jnp.asarray(t, jnp.float64))
     require_finite("t", t)
     if np.any(np.asarray(t) < 0):
@@ -161,7 +170,12 @@ def impulse_response(
     tip_force_vector(model, 1, direction)
     g = gains() if g is None else g
     check_gains(g)
-    sys, lg = _system_and_lqr_gain(beam, layout, law, weights, n_terms, model)
+    if sys is None:
+        sys, lg = _system_and_lqr_gain(beam, layout, law, weights, n_terms, model)
+    else:
+        lg = None
+        if law == "lqr":
+            lg = _lqr_gain_tuple(sys, lqr_weights() if weights is None else weights, controllable_structure(sys))
     return _response(sys, g, lg, t, law, direction, model, n_terms)
 
 

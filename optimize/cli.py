@@ -104,7 +104,7 @@ def write_optimum(path: Path, cfg, res) -> Path:
     written in, with the discretisation it was optimized with), readable by every other command."""
     import tomli_w
 
-    from jaxbeam.parameters import design_table
+    from jaxbeam.parametrisation import design_table
 
     model = cfg.model
     values = model.expand({**dict(cfg.problem.space.fixed), **res.design})

@@ -65,7 +65,7 @@ import numpy as np
 from jaxbeam._toml import check_keys, integer, number, read_toml
 from jaxbeam.design import load_design
 from jaxbeam.galerkin import MODELS
-from jaxbeam.parameters import unit_of as _unit_of
+from jaxbeam.parametrisation import unit_of as _unit_of
 
 from . import objectives as obj
 from .drivers import Problem

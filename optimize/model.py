@@ -6,7 +6,7 @@ one of the thesis's wings (``base``) — plus the discretisation and how many ou
 :meth:`WingModel.outputs` is a pure JAX function of a name → value mapping: jit it, vmap it over designs,
 differentiate it, rebuild it in a worker process.
 
-The variable names are those of :mod:`jaxbeam.parameters` (``ply_angle``, ``wall{i}_ply_angle_{k}``,
+The variable names are those of :mod:`jaxbeam.parametrisation` (``ply_angle``, ``wall{i}_ply_angle_{k}``,
 ``wall{i}_thickness``, ``point{i}_x``, ``width``, ``length``, ``piezo_thickness``, ``kv_flap``, …;
 ``jaxbeam variables DESIGN.toml`` lists a design's), plus **links**: a link ``name = {member: coefficient}``
 is a new variable that sets each member to coefficient × value (e.g. a CAS angle
@@ -33,7 +33,7 @@ from jaxbeam.design import example_raw, parse_design
 from jaxbeam.discretisation import DEFAULT_N_TERMS, Discretisation, warn_dropped
 from jaxbeam.examples import EXAMPLES, N_PLIES
 from jaxbeam.materials import get_material
-from jaxbeam.parameters import apply, check_names, parameters, unit_of
+from jaxbeam.parametrisation import apply, check_names, parameters, unit_of
 
 #: n_terms of the thesis-wing models (``base``), kept so existing PROBLEM/SWEEP files give the same numbers
 BASE_N_TERMS = 8

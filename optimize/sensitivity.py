@@ -59,13 +59,16 @@ class SensitivityTable:
         return "\n".join(rows)
 
 
-def _flatten_outputs(out: Mapping[str, jax.Array], keys) -> tuple[jax.Array, list[str]]:
-    parts, labels = [], []
+def _labels(out: Mapping, keys) -> list[str]:
+    labels = []
     for k in keys:
-        v = jnp.atleast_1d(out[k])
-        parts.append(v)
-        labels += [f"{k}[{i}]" if v.size > 1 else k for i in range(v.size)]
-    return jnp.concatenate(parts), labels
+        size = int(np.prod(out[k].shape))
+        labels += [f"{k}[{i}]" if size > 1 else k for i in range(size)]
+    return labels
+
+
+def _flatten_outputs(out: Mapping[str, jax.Array], keys) -> tuple[jax.Array, list[str]]:
+    return jnp.concatenate([jnp.atleast_1d(out[k]).ravel() for k in keys]), _labels(out, keys)
 
 
 def sensitivity(
@@ -87,8 +90,7 @@ def sensitivity(
 
     fj = jax.jit(f)
     y = np.asarray(fj(x0))
-    out0 = model({**fixed, **{n: x0[i] for i, n in enumerate(variables)}})
-    labels = _flatten_outputs(out0, output_keys)[1]
+    labels = _labels(jax.eval_shape(model, {**fixed, **{n: x0[i] for i, n in enumerate(variables)}}), output_keys)
     J = np.asarray(jax.jit(jax.jacrev(f))(x0))
     x = np.asarray(x0)
     defined = (np.abs(y)[:, None] > 0) & (np.abs(x)[None, :] > 0)
@@ -120,11 +122,11 @@ def finite_difference_check(
 def design_sensitivity(design, n_terms: int | None = None, n_modes: int = 4, model: str | None = None,
                        variables=None) -> SensitivityTable:
     """:func:`sensitivity` of a loaded :class:`~jaxbeam.design.Design` with respect to ``variables`` (default
-    every independent parameter, :func:`jaxbeam.parameters.independent_names`: per-ply angles and thicknesses,
+    every independent parameter, :func:`jaxbeam.parametrisation.independent_names`: per-ply angles and thicknesses,
     section size or vertices, span, host material constants and, with piezo layers, layer thicknesses and
     gains). Outputs: the ``n_modes`` lowest frequencies (rad/s) and, when the design has ``[piezo]``, the
     closed-loop damping factors and damped frequencies (rad/s) of those modes."""
-    from jaxbeam.parameters import independent_names, parameters
+    from jaxbeam.parametrisation import independent_names, parameters
 
     from .model import WingModel
 
