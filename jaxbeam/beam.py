@@ -7,19 +7,18 @@ number of plies, whether walls share one laminate) are fixed by the pytree's str
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
 
+from ._pytree import pytree_dataclass
 from ._validation import require_positive
 from .laminate import Laminate
 from .section import SectionProperties, box_points, check_section, diamond_points, section_properties
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class Beam:
     """A clamped (z = 0) – free (z = L) closed single-cell thin-walled beam.
 
@@ -34,8 +33,6 @@ class Beam:
     walls: Laminate | tuple[Laminate, ...]
     length: jax.Array
 
-    def replace(self, **changes) -> Beam:
-        return dataclasses.replace(self, **changes)
 
     def section(self, n_gauss: int = 2) -> SectionProperties:
         """Section constants a_ij, b_i, … of this beam's cross-section."""

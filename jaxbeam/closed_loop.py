@@ -46,6 +46,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._pytree import pytree_dataclass
 from ._validation import require_finite, require_int_at_least, require_nonnegative
 from .beam import Beam, check_beam
 from .discretisation import Discretisation
@@ -64,8 +65,7 @@ from .structure import Structure, structure_of
 # --- gains ---------------------------------------------------------------------------------------------
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class Gains:
     """Feedback gains per channel (flap, chord), shape (2,).
 
@@ -76,9 +76,6 @@ class Gains:
 
     kp: jax.Array
     kv: jax.Array
-
-    def replace(self, **changes) -> Gains:
-        return dataclasses.replace(self, **changes)
 
 
 def _per_channel(name: str, value) -> jax.Array:
@@ -207,13 +204,7 @@ def damping_factor(lam: jax.Array) -> jax.Array:
     return jnp.where(a > 0, -jnp.real(lam) / jnp.where(a > 0, a, 1.0), 0.0)
 
 
-@partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["eigenvalues", "oscillatory", "damping", "damped_frequencies", "all_eigenvalues",
-                 "max_real_part", "c", "open_loop_frequencies"],
-    meta_fields=[],
-)
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class ClosedLoop:
     """Result of :func:`closed_loop`.
 

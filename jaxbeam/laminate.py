@@ -29,12 +29,12 @@ Units: A in N/m, B in N, D in N m, m0 in kg/m², m1 in kg/m, m2 in kg.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
 
+from ._pytree import pytree_dataclass
 from ._validation import concrete, require_finite, require_positive
 from .materials import Orthotropic, check_admissible, reduced_stiffness
 
@@ -42,8 +42,7 @@ from .materials import Orthotropic, check_admissible, reduced_stiffness
 SHEAR_CORRECTION = 5.0 / 6.0
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class Laminate:
     """A stack of plies, inner (n = −h/2) to outer.
 
@@ -66,9 +65,6 @@ class Laminate:
     def thickness(self) -> jax.Array:
         """Total wall thickness h, m."""
         return jnp.sum(self.thicknesses, axis=-1)
-
-    def replace(self, **changes) -> Laminate:
-        return dataclasses.replace(self, **changes)
 
 
 def laminate(
@@ -112,8 +108,7 @@ def check_laminate(lam: Laminate) -> None:
     check_admissible(lam.material)
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class LaminateStiffness:
     """Wall stiffness and mass resultants of a laminate (eqs 2.30–2.33, 2.54), SI.
 

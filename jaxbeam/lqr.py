@@ -44,6 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.linalg as sl
 
+from ._pytree import pytree_dataclass, static_field
 from ._validation import concrete, require_nonnegative, require_positive
 from .closed_loop import AdaptiveSystem, adaptive_system, check_design, damping_factor, select_modes
 from .eigen import cluster_ids, generalized_eigh
@@ -106,8 +107,7 @@ solve_care.defvjp(_care_fwd, _care_bwd)
 # --- weights and structure -----------------------------------------------------------------------------
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class LQRWeights:
     """LQR weights (eqs 4.71–4.72): α on strain energy, β on kinetic energy (αβ ≥ 0, α + β > 0, here both
     ≥ 0), η > 0 on the control effort. Dimensionless."""
@@ -199,13 +199,7 @@ def _controllable_basis(Phi, B, structure: ControllableStructure):
 # --- LQR -----------------------------------------------------------------------------------------------
 
 
-@partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["P", "gain", "P_modal", "closed_loop_eigenvalues", "eigenvalues", "damping",
-                 "damped_frequencies", "T"],
-    meta_fields=["structure"],
-)
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class LQRResult:
     """Result of :func:`lqr`.
 
@@ -229,7 +223,7 @@ class LQRResult:
     damping: jax.Array
     damped_frequencies: jax.Array
     T: jax.Array
-    structure: ControllableStructure
+    structure: ControllableStructure = static_field()
 
     @property
     def stable(self) -> jax.Array:

@@ -23,13 +23,13 @@ material constants; a field may also hold one value per ply (leading axis), as l
 
 from __future__ import annotations
 
-import dataclasses
 from typing import ClassVar
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._pytree import pytree_dataclass
 from ._validation import concrete, require_positive
 
 _FIELDS = ("E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho")
@@ -38,8 +38,7 @@ PSI = 6894.757293168361  # Pa per lbf/in²
 LBF_S2_PER_IN4 = 4.4482216152605 / 0.0254**4  # kg/m³ per lbf s²/in⁴
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class Orthotropic:
     """Orthotropic elastic constants (SI) of one ply material, or of a stack of plies (leading axis).
 
@@ -66,9 +65,6 @@ class Orthotropic:
     def stack(self, n: int) -> Orthotropic:
         """The same material repeated for ``n`` plies (leaves of shape ``(n,)``)."""
         return jax.tree.map(lambda v: jnp.broadcast_to(jnp.asarray(v), (n,) + jnp.shape(v)), self)
-
-    def replace(self, **changes) -> Orthotropic:
-        return dataclasses.replace(self, **changes)
 
 
 def orthotropic(

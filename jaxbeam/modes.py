@@ -11,13 +11,13 @@ the cluster's summed shares are meaningful; :meth:`Modes.labels` labels clusters
 
 from __future__ import annotations
 
-import dataclasses
 from functools import partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._pytree import pytree_dataclass, static_field
 from ._validation import require_int_at_least
 from .beam import Beam, check_beam
 from .eigen import cluster_ids, generalized_eigh
@@ -46,12 +46,7 @@ def share_out_labels(ids: np.ndarray, shares: np.ndarray, groups: tuple[str, ...
     return out
 
 
-@partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["frequencies", "eigenvalues", "vectors", "shares", "length"],
-    meta_fields=["model", "n_terms"],
-)
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class Modes:
     """Result of :func:`modes`.
 
@@ -70,8 +65,8 @@ class Modes:
     vectors: jax.Array
     shares: jax.Array
     length: jax.Array
-    model: str
-    n_terms: int
+    model: str = static_field()
+    n_terms: int = static_field()
 
     @property
     def groups(self) -> tuple[str, ...]:

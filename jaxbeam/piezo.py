@@ -63,14 +63,13 @@ sign(linear)·linear, integrated piecewise with the sign change located exactly.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
-from functools import partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._pytree import pytree_dataclass, static_field
 from ._validation import concrete, require_finite, require_positive
 from .beam import Beam
 from .galerkin import TX, TY, basis_values, get_model
@@ -89,8 +88,7 @@ MAX_WALL_THICKNESS_TO_LENGTH = 0.5
 # --- materials -----------------------------------------------------------------------------------------
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class PiezoMaterial:
     """A piezoceramic poled through the thickness, as a thin layer (SI).
 
@@ -103,9 +101,6 @@ class PiezoMaterial:
     elastic: Orthotropic
     e31: jax.Array
     eps33: jax.Array
-
-    def replace(self, **changes) -> PiezoMaterial:
-        return dataclasses.replace(self, **changes)
 
 
 def transversely_isotropic_stiffness(c11, c12, c13, c33, c44) -> np.ndarray:
@@ -187,12 +182,7 @@ def get_piezo_material(name: str) -> PiezoMaterial:
 # --- layers and layouts --------------------------------------------------------------------------------
 
 
-@partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["material", "thickness"],
-    meta_fields=["channel", "position", "walls"],
-)
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class PiezoLayer:
     """One full-span piezo layer: a ply added to the covered walls, sensor and actuator of one channel.
 
@@ -209,16 +199,12 @@ class PiezoLayer:
 
     material: PiezoMaterial
     thickness: jax.Array
-    channel: str
-    position: str | int = "outer"
-    walls: tuple[int, ...] | None = None
-
-    def replace(self, **changes) -> PiezoLayer:
-        return dataclasses.replace(self, **changes)
+    channel: str = static_field()
+    position: str | int = static_field(default="outer")
+    walls: tuple[int, ...] | None = static_field(default=None)
 
 
-@partial(jax.tree_util.register_dataclass, data_fields=["layers"], meta_fields=["sensor_hoop"])
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class PiezoLayout:
     """The piezo layers of an adaptive beam, at most one per channel.
 
@@ -229,10 +215,8 @@ class PiezoLayout:
     """
 
     layers: tuple[PiezoLayer, ...]
-    sensor_hoop: bool = False
+    sensor_hoop: bool = static_field(default=False)
 
-    def replace(self, **changes) -> PiezoLayout:
-        return dataclasses.replace(self, **changes)
 
     def layer(self, channel: str) -> PiezoLayer | None:
         for lay in self.layers:
@@ -412,8 +396,7 @@ def adaptive_beam(beam: Beam, layout: PiezoLayout) -> Beam:
 # --- channel coefficients ------------------------------------------------------------------------------
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class ChannelCoefficients:
     """Per-channel coefficients, arrays of shape (2,) ordered as :data:`CHANNELS` (zero where absent).
 

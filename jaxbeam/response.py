@@ -23,13 +23,13 @@ exact matrix-exponential steps for checks.
 
 from __future__ import annotations
 
-import dataclasses
 from functools import partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._pytree import pytree_dataclass
 from ._validation import require_finite
 from .closed_loop import AdaptiveSystem, Gains, adaptive_system, balanced_state_matrix, check_design, check_gains, gains
 from .eigen import generalized_eigh
@@ -40,8 +40,7 @@ LAWS = ("none", "proportional", "velocity", "lqr")
 DIRECTIONS = ("flap", "chord")
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class Response:
     """Impulse response histories.
 

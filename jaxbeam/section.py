@@ -62,13 +62,13 @@ polynomial of degree ≤ 2 in s there, so two points per wall are already exact.
 
 from __future__ import annotations
 
-import dataclasses
 from functools import cache
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._pytree import pytree_dataclass
 from ._validation import concrete, require_int_at_least
 from .laminate import Laminate, LaminateStiffness, check_laminate, hoop_free_stiffness, laminate_stiffness
 
@@ -78,8 +78,7 @@ STRAIN_NAMES = ("E", "CB", "FB", "CTS", "FTS", "W", "T")
 VELOCITY_NAMES = ("u0", "v0", "w0", "phi", "theta_x", "theta_y", "phi_prime")
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class SectionProperties:
     """Cross-section constants of a closed single-cell thin-walled beam (SI).
 

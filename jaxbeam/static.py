@@ -27,13 +27,13 @@ n_terms ≥ 3 (the basis spans the cubic), and C_tip is symmetric (Maxwell–Bet
 
 from __future__ import annotations
 
-import dataclasses
 from functools import cache
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._pytree import pytree_dataclass
 from ._validation import concrete, require_finite
 from .galerkin import PHI, TX, TY, U0, V0, W0, basis_values, get_model
 
@@ -42,8 +42,7 @@ TIP_COMPONENTS = ("u0", "v0", "w0", "phi", "theta_x", "theta_y")
 _INDEX = (U0, V0, W0, PHI, TX, TY)
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class TipLoad:
     """Static tip loads: forces ``fx``, ``fy``, ``fz`` (N) along x (chord), y (flap), z (span); torque ``mz``
     (N m, conjugate to φ) and moments ``mx``, ``my`` (N m, conjugate to θx, θy)."""
@@ -91,8 +90,7 @@ def present_components(model: str) -> tuple[str, ...]:
     return tuple(c for c, r in zip(TIP_COMPONENTS, rows) if np.any(r))
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class StaticResponse:
     """Result of :func:`static_response`.
 

@@ -23,12 +23,10 @@ structure without piezo layers), and the total mass b1·L in kg.
 
 from __future__ import annotations
 
-import dataclasses
-from functools import partial
-
 import jax
 import jax.numpy as jnp
 
+from ._pytree import pytree_dataclass, static_field
 from .beam import Beam, check_beam
 from .discretisation import Discretisation
 from .galerkin import assemble, get_model
@@ -43,12 +41,7 @@ from .piezo import (
 from .section import section_properties
 
 
-@partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["M", "K", "F", "c", "coefficients", "length", "mass"],
-    meta_fields=["discretisation"],
-)
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class Structure:
     """Galerkin matrices of a beam (with its piezo plies, if any) and its control inputs.
 
@@ -70,7 +63,7 @@ class Structure:
     coefficients: ChannelCoefficients
     length: jax.Array
     mass: jax.Array
-    discretisation: Discretisation = Discretisation()
+    discretisation: Discretisation = static_field(default=Discretisation())
 
     @property
     def Kc(self) -> jax.Array:
@@ -85,8 +78,6 @@ class Structure:
     def n_terms(self) -> int:
         return self.discretisation.n_terms
 
-    def replace(self, **changes) -> Structure:
-        return dataclasses.replace(self, **changes)
 
     # --- the analyses (facade over the analysis modules) ----------------------------------------------
 

@@ -78,6 +78,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._pytree import pytree_dataclass
 from ._validation import concrete, require_finite, require_int_at_least, require_positive
 from .galerkin import basis_values
 from .laminate import Laminate, check_laminate, laminate, laminate_stiffness, ply_interfaces
@@ -135,8 +136,7 @@ LAYUPS: dict[str, tuple[str, ...]] = {
 _BEAM_TO_LAMINATE_DEG = {"0": 90.0, "90": 0.0, "PZT": 90.0}
 
 
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class TimoshenkoBeam:
     """A solid rectangular piezo-laminated cantilever (sec. 4.4.1).
 
@@ -159,12 +159,8 @@ class TimoshenkoBeam:
     sensor_ply: int = dataclasses.field(metadata=dict(static=True))
     actuator_ply: int = dataclasses.field(metadata=dict(static=True))
 
-    def replace(self, **changes) -> TimoshenkoBeam:
-        return dataclasses.replace(self, **changes)
 
-
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@pytree_dataclass
 class TimoshenkoSection:
     """Section constants of the beam (eqs 4.49, 2.30–2.33 × width), SI.
 
