@@ -23,7 +23,7 @@ def _add_design_args(p: argparse.ArgumentParser, *, many_angles: bool = False) -
     else:
         p.add_argument("--ply-angle", type=float, help="ply angle, deg (examples only; default 0)")
     p.add_argument("--n-terms", type=int, default=None,
-                   help="Galerkin terms per field (default the design's [analysis], else [control], else 8)")
+                   help="Galerkin terms per field (default the design's [analysis], else [control], else 10)")
     p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"],
                    help="Galerkin model (default the design's [analysis] model, else shearable)")
     p.add_argument("--kp", type=float, default=None, help="proportional gain K_p (dimensionless)")

@@ -49,7 +49,7 @@ import numpy as np
 from ._pytree import pytree_dataclass
 from ._validation import require_finite, require_int_at_least, require_nonnegative
 from .beam import Beam, check_beam
-from .discretisation import Discretisation
+from .discretisation import DEFAULT_N_TERMS, Discretisation
 from .eigen import cluster_ids, generalized_eigh
 from .galerkin import get_model
 from .modes import _field_group_masks, share_out_labels
@@ -109,14 +109,14 @@ AdaptiveSystem = Structure
 
 
 def adaptive_system(
-    beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 2
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2
 ) -> Structure:
     """M, K of the beam with its piezo plies, F and C11, C22 (jit-able; validate first with
     :func:`check_design`). Prefer :func:`jaxbeam.assemble_structure`, which validates and compiles."""
     return structure_of(beam, layout, Discretisation(model, n_terms, n_gauss))
 
 
-def check_design(beam: Beam, layout: PiezoLayout, n_terms: int = 8, model: str = "shearable") -> None:
+def check_design(beam: Beam, layout: PiezoLayout, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable") -> None:
     """All checks on a concrete design before tracing: the beam, the layout against it, the model."""
     require_int_at_least("n_terms", n_terms, 1)
     get_model(model)
@@ -269,7 +269,7 @@ def closed_loop(
     layout=None,
     g: Gains | None = None,
     *,
-    n_terms: int = 8,
+    n_terms: int = DEFAULT_N_TERMS,
     n_modes: int = 6,
     model: str = "shearable",
     n_gauss: int = 2,

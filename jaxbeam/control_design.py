@@ -22,7 +22,7 @@
     [control]
     kp = 0.0                   # proportional gain K_p, dimensionless (V/V): one value or [flap, chord]
     kv = 0.0                   # velocity gain K_v, s (>= 0): one value or [flap, chord]
-    n_terms = 8                # Galerkin terms per field
+    n_terms = 10               # Galerkin terms per field (default: [analysis], else 10)
     n_modes = 6                # modes reported
     [control.lqr]              # LQR weights (sec. 4.5): Z = diag(alpha K, beta M), R = eta F^T K^-1 F
     alpha = 1.0
@@ -39,6 +39,7 @@ import dataclasses
 from ._toml import check_keys
 from ._validation import require_int_at_least
 from .closed_loop import Gains, gains
+from .discretisation import DEFAULT_N_TERMS
 from .lqr import LQRWeights, lqr_weights
 from .materials import Orthotropic
 from .piezo import (
@@ -129,7 +130,7 @@ class ControlSettings:
 
     gains: Gains
     lqr: LQRWeights
-    n_terms: int = 8
+    n_terms: int = DEFAULT_N_TERMS
     n_modes: int = 6
 
 
@@ -148,7 +149,7 @@ def parse_control(table: dict) -> ControlSettings:
     lq = table.get("lqr", {})
     _check_keys("control.lqr", lq, _LQR_KEYS)
     w = lqr_weights(**{k: _number("control.lqr", k, v) for k, v in lq.items()})
-    n_terms = require_int_at_least("n_terms", table.get("n_terms", 8), 1)
+    n_terms = require_int_at_least("n_terms", table.get("n_terms", DEFAULT_N_TERMS), 1)
     n_modes = require_int_at_least("n_modes", table.get("n_modes", 6), 1)
     return ControlSettings(gains=g, lqr=w, n_terms=n_terms, n_modes=n_modes)
 

@@ -47,6 +47,7 @@ import scipy.linalg as sl
 from ._pytree import pytree_dataclass, static_field
 from ._validation import concrete, require_nonnegative, require_positive
 from .closed_loop import AdaptiveSystem, adaptive_system, check_design, damping_factor, select_modes
+from .discretisation import DEFAULT_N_TERMS
 from .eigen import cluster_ids, generalized_eigh
 
 #: singular values of a cluster's modal input below this fraction of the largest count as zero
@@ -309,7 +310,7 @@ def lqr(
     layout=None,
     weights: LQRWeights | None = None,
     *,
-    n_terms: int = 8,
+    n_terms: int = DEFAULT_N_TERMS,
     n_modes: int = 6,
     model: str = "shearable",
     structure: ControllableStructure | None = None,

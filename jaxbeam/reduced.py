@@ -81,6 +81,7 @@ from .closed_loop import (
     check_gains,
     eigen_summary,
 )
+from .discretisation import DEFAULT_N_TERMS
 from .eigen import cholesky_inverse, eigh_safe
 from .galerkin import get_model, has_kronecker_mass, mass_normal_form
 from .piezo import PiezoLayout, adaptive_beam, channel_coefficients, tip_rotation_vectors
@@ -126,7 +127,7 @@ def undamped_modal_inputs(K: jax.Array, M: jax.Array, F: jax.Array) -> tuple[jax
 
 
 def mass_normal_system(
-    beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 2
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Design → (K̃ (N, N), S⁻¹F (N, 2), (C11, C22)): the adaptive beam's undamped problem in mass-normal
     form (:func:`~jaxbeam.galerkin.mass_normal_form`; models with a Kronecker mass only), everything the
@@ -139,7 +140,7 @@ def mass_normal_system(
 
 
 def modal_inputs(
-    beam: Beam, layout: PiezoLayout, *, n_terms: int = 8, model: str = "shearable", n_gauss: int = 2
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Design → (ω² ascending (N,), ΦᵀF (N, 2), (C11, C22)) of the adaptive beam, the inputs of the reduction.
 
@@ -235,7 +236,7 @@ def reduced_closed_loop_of_system(
 
 
 def reduced_closed_loop_of_design(
-    beam: Beam, layout: PiezoLayout, g: Gains, *, n_terms: int = 8, n_modes: int = DEFAULT_N_MODES,
+    beam: Beam, layout: PiezoLayout, g: Gains, *, n_terms: int = DEFAULT_N_TERMS, n_modes: int = DEFAULT_N_MODES,
     n_keep: int = 6, n_static: int = DEFAULT_N_STATIC, model: str = "shearable", n_gauss: int = 2,
 ) -> ClosedLoop:
     """Design → reduced closed loop (:func:`modal_inputs`, then :func:`reduced_closed_loop_of_modes`):
@@ -265,7 +266,7 @@ def reduced_closed_loop(
     layout: PiezoLayout,
     g: Gains,
     *,
-    n_terms: int = 8,
+    n_terms: int = DEFAULT_N_TERMS,
     n_modes: int = DEFAULT_N_MODES,
     n_keep: int = 6,
     n_static: int = DEFAULT_N_STATIC,

@@ -32,6 +32,7 @@ import numpy as np
 from ._pytree import pytree_dataclass
 from ._validation import require_finite
 from .closed_loop import AdaptiveSystem, Gains, adaptive_system, balanced_state_matrix, check_design, check_gains, gains
+from .discretisation import DEFAULT_N_TERMS
 from .eigen import generalized_eigh
 from .galerkin import basis_values, get_model
 from .lqr import LQRWeights, controllable_structure, lqr_of_system, lqr_weights
@@ -139,7 +140,7 @@ def impulse_response(
     g: Gains | None = None,
     weights: LQRWeights | None = None,
     direction: str = "flap",
-    n_terms: int = 8,
+    n_terms: int = DEFAULT_N_TERMS,
     model: str = "shearable",
 ) -> Response:
     """Tip deflection and rotation after a unit tip impulse (1 N s), by the complex eigensystem.
@@ -179,7 +180,7 @@ def impulse_response(
 
 
 def impulse_response_expm(
-    beam, layout, t, *, law="none", g=None, weights=None, direction="flap", n_terms=8, model="shearable"
+    beam, layout, t, *, law="none", g=None, weights=None, direction="flap", n_terms=DEFAULT_N_TERMS, model="shearable"
 ) -> Response:
     """The same response by direct time integration: exact steps z_{k+1} = expm(A Δt_k) z_k (scipy),
     independent of the eigendecomposition (for checks). ``t`` must be increasing from any t₀ ≥ 0."""

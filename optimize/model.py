@@ -35,9 +35,6 @@ from jaxbeam.examples import EXAMPLES, N_PLIES
 from jaxbeam.materials import get_material
 from jaxbeam.parametrisation import apply, check_names, parameters, unit_of
 
-#: n_terms of the thesis-wing models (``base``), kept so existing PROBLEM/SWEEP files give the same numbers
-BASE_N_TERMS = 8
-
 
 @functools.lru_cache(maxsize=64)
 def _parsed(text: str, source: str):
@@ -65,8 +62,8 @@ class WingModel:
     Attributes:
         base: a thesis wing (``"diamond-wing"`` or ``"box-beam"``: [θ]_n graphite-epoxy walls, the default
             piezo layout of :func:`jaxbeam.piezo.default_layout`) when ``design`` is not given.
-        n_terms: Galerkin terms per field (static); default the design's ``[analysis]`` value, else 10
-            (8 for ``base`` models, as before).
+        n_terms: Galerkin terms per field (static); default the design's ``[analysis]`` value, else
+            :data:`jaxbeam.discretisation.DEFAULT_N_TERMS` (10).
         n_frequencies: how many of the lowest frequencies to output.
         n_plies, material: plies and built-in material of a ``base`` wing.
         piezo: compute the closed loop (needs piezo layers); default: whether the design has ``[piezo]``
@@ -105,7 +102,7 @@ class WingModel:
                               piezo=self.piezo, piezo_thickness=self.piezo_thickness)
             set_("design", canonical(raw))
             set_("source", self.source or f"example {base}")
-            default_terms = BASE_N_TERMS
+            default_terms = DEFAULT_N_TERMS
         else:
             if self.base is not None:
                 raise ValueError(f"give a base design ({self.base!r}) or a design file, not both")
