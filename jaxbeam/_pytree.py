@@ -20,7 +20,7 @@ import dataclasses
 
 import jax
 
-_STATIC = "jaxbeam_static"
+_STATIC = "static"  # the key jax.tree_util.register_dataclass itself reads
 
 
 def static_field(**kwargs):

@@ -70,7 +70,6 @@ References: E. Yildiz, M.Sc. thesis (2015), sec. 4.4.1, eqs 4.46–4.58, Tables 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from functools import cache, partial
 
@@ -78,7 +77,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._pytree import pytree_dataclass
+from ._pytree import pytree_dataclass, static_field
 from ._validation import concrete, require_finite, require_int_at_least, require_positive
 from .galerkin import basis_values
 from .laminate import Laminate, check_laminate, laminate, laminate_stiffness, ply_interfaces
@@ -156,8 +155,8 @@ class TimoshenkoBeam:
     length: jax.Array
     d31: jax.Array
     eps33: jax.Array
-    sensor_ply: int = dataclasses.field(metadata=dict(static=True))
-    actuator_ply: int = dataclasses.field(metadata=dict(static=True))
+    sensor_ply: int = static_field()
+    actuator_ply: int = static_field()
 
 
 @pytree_dataclass

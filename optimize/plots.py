@@ -63,20 +63,39 @@ def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: flo
     plt.close(fig)
 
 
+#: axis labels of the sweep outputs (SI)
+OUTPUT_LABELS = {
+    "frequencies": "natural frequency [rad/s]", "damped_frequencies": "damped frequency [rad/s]",
+    "damping": "damping factor ξ [–]", "mass": "mass [kg]", "max_real_part": "max Re λ [1/s]",
+}
+
+
 def plot_sweep_1d(path, variable, x, results: dict):
+    """One panel per output against the swept variable; outputs constant over the sweep are named in the
+    title instead of getting a flat panel. Negative damping (an unstable loop) is marked."""
     plt = _plt()
     keys = [k for k in results if np.asarray(results[k]).ndim in (1, 2) and k not in ("tracked_order",)]
-    fig, axes = plt.subplots(len(keys), 1, figsize=(6, 2.6 * len(keys)), sharex=True, squeeze=False)
-    for ax, k in zip(axes[:, 0], keys):
+    const = [k for k in keys if np.ptp(np.asarray(results[k]), axis=0).max() <= 1e-12 * max(np.abs(results[k]).max(), 1e-300)]
+    shown = [k for k in keys if k not in const] or keys[:1]
+    fig, axes = plt.subplots(len(shown), 1, figsize=(6.4, 2.6 * len(shown) + 0.4), sharex=True, squeeze=False)
+    for ax, k in zip(axes[:, 0], shown):
         v = np.asarray(results[k])
         v = v[:, None] if v.ndim == 1 else v
         for j in range(v.shape[1]):
-            ax.plot(x, v[:, j], label=f"{k}[{j + 1}]")
-        ax.set_ylabel(k)
+            ax.plot(x, v[:, j], label=f"mode {j + 1}" if v.shape[1] > 1 else k)
+        ax.set_ylabel(OUTPUT_LABELS.get(k, k))
         ax.grid(alpha=0.3)
-        if v.shape[1] > 1:
+        if k == "damping" and np.nanmin(v) < -1e-9:  # below round-off of an undamped (uncontrolled) mode
+            bad = v < -1e-9
+            xs = np.broadcast_to(np.asarray(x)[:, None], v.shape)
+            ax.plot(xs[bad], v[bad], "x", color="tab:red", ms=7, mew=2, label="ξ < 0: unstable")
+        if v.shape[1] > 1 or k == "damping":
             ax.legend(fontsize=7, ncol=2)
     axes[-1, 0].set_xlabel(f"{variable.name} [{variable.unit}]")
+    if const:
+        fixed = ", ".join(f"{OUTPUT_LABELS.get(k, k).split(' [')[0]} = {np.asarray(results[k]).ravel()[0]:.6g}"
+                          + (f" {OUTPUT_LABELS[k].split('[')[1].rstrip(']')}" if k in OUTPUT_LABELS else "") for k in const)
+        fig.suptitle(f"constant over the sweep: {fixed}", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -190,6 +190,7 @@ def test_link_mixing_units_rejected(wing):
 # --- 5. optimize → optimum.toml → closed-loop round trip ----------------------------------------------------
 
 
+@pytest.mark.slow
 def test_optimize_writes_an_optimum_the_closed_loop_command_reproduces(tmp_path, capsys):
     rc = main(["optimize", str(EXAMPLES / "wing_problem.toml"), "--out", str(tmp_path), "--no-plots", "--no-grid",
                "--quiet"])
@@ -358,8 +359,8 @@ def test_thesis_wing_model_equals_direct_closed_loop():
     from jaxbeam.closed_loop import closed_loop, gains
     from jaxbeam.piezo import default_layout
 
-    model = WingModel(base="diamond-wing", piezo=True, n_frequencies=2)
-    assert model.n_terms == 8  # thesis wings keep their 8 terms
+    model = WingModel(base="diamond-wing", piezo=True, n_frequencies=2, n_terms=8)
+    assert WingModel(base="diamond-wing").n_terms == 10  # the one default discretisation (CHANGELOG.md)
     out = jax.jit(model.outputs)({"ply_angle": 30.0, "kv": 0.1})
     ref = closed_loop(jaxbeam.diamond_wing(30.0), default_layout("diamond-wing"), gains(0.0, 0.1), n_terms=8, n_modes=2)
     assert np.all(np.asarray(ref.damping) > 0)  # both modes actuated: a relative comparison is meaningful

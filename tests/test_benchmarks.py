@@ -1,3 +1,5 @@
+import pytest
+
 """The benchmark runner works in --quick mode (the benchmark itself is not a test: no timing asserted)."""
 
 import json
@@ -10,6 +12,7 @@ KEYS = ("baseline_designs_per_s", "forward_designs_per_s", "bound_designs_per_s"
         "compile_s", "n_terms", "batch")
 
 
+@pytest.mark.slow  # starts interpreters
 def test_quick_run_prints_json_and_writes_a_report(tmp_path):
     report = tmp_path / "RESULTS.md"
     env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))

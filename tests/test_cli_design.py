@@ -115,6 +115,7 @@ def test_validate_passes_and_reports(capsys):
     assert len(checked) >= 54
 
 
+@pytest.mark.slow  # starts interpreters
 def test_console_entry_point_runs():
     exe = Path(sys.executable).with_name("jaxbeam")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "jaxbeam.cli"]

@@ -101,6 +101,7 @@ def test_sweep_file_errors():
     assert cfg.samples.shape == (7, 1)
 
 
+@pytest.mark.slow  # starts interpreters
 def test_model_imported_lazily_inside_a_trace_does_not_break_later_calls():
     # Regression: optimize.model once imported jaxbeam.piezo inside the traced function; the module's
     # constants then became tracers of that trace and later compiled functions failed with

@@ -131,6 +131,7 @@ def test_chunked_sweep_equals_direct_and_pads_without_recompiling():
     assert _batched(SPEC)[0]._cache_size() == 1
 
 
+@pytest.mark.slow  # starts interpreters
 def test_two_worker_sweep_equals_single_process(tmp_path):
     x = o.DesignSpace.create([o.Variable("ply_angle", 0, 90)]).latin_hypercube(200, seed=0)
     single = evaluate(SPEC, x)
