@@ -1,11 +1,11 @@
-import pytest
-
 """The benchmark runner works in --quick mode (the benchmark itself is not a test: no timing asserted)."""
 
 import json
 import os
 import subprocess
 import sys
+
+import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 KEYS = ("baseline_designs_per_s", "forward_designs_per_s", "bound_designs_per_s", "grad_over_forward",
