@@ -18,17 +18,17 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxbeam  # noqa: F401  (float64 and PJRT_NPROC=1, before any computation)
-from jaxbeam.beam import Beam
-from jaxbeam.closed_loop import Gains, adaptive_system, closed_loop_of_system
-from jaxbeam.examples import uniform_laminate
-from jaxbeam.materials import GRAPHITE_EPOXY_TABLE_3_1
-from jaxbeam.piezo import piezo_layer, piezo_layout
-from jaxbeam.reduced import (
+from jaxbeam.cases.examples import uniform_laminate
+from jaxbeam.control.closed_loop import Gains, adaptive_system, closed_loop_of_system
+from jaxbeam.control.reduced import (
     mass_normal_system,
     modal_inputs,
     reduced_closed_loop_of_modes,
     reduced_state_matrix_of_modes,
 )
+from jaxbeam.structure.beam import Beam
+from jaxbeam.structure.materials import GRAPHITE_EPOXY_TABLE_3_1
+from jaxbeam.structure.piezo import piezo_layer, piezo_layout
 
 VARIABLES = ("ply_angle_deg", "kv_s", "width_m", "depth_m", "length_m", "thickness_m")
 #: sampling ranges. θ ≤ 50°: with the default sensor (eq 4.23, span strain only) C11, C22 change sign
@@ -86,8 +86,8 @@ def forward_one(x, n_terms: int, n_modes: int, n_static: int):
 
 
 def full_one(x, n_terms: int):
-    """Full 2N-state reference (:func:`jaxbeam.closed_loop.closed_loop_of_system` on jaxbeam's own
-    :func:`~jaxbeam.closed_loop.adaptive_system`)."""
+    """Full 2N-state reference (:func:`jaxbeam.control.closed_loop.closed_loop_of_system` on jaxbeam's own
+    :func:`~jaxbeam.control.closed_loop.adaptive_system`)."""
     beam, g = design(x)
     sys = adaptive_system(beam, LAYOUT, n_terms=n_terms)
     return closed_loop_of_system(sys, g, N_KEEP).damping
@@ -104,7 +104,7 @@ def objective_one(x, n_terms: int, n_modes: int, n_static: int):
 
 
 def matrices_one(x, n_terms: int):
-    """Design → K̃, S⁻¹F, (C11, C22) (:func:`jaxbeam.reduced.mass_normal_system`): everything the forward
+    """Design → K̃, S⁻¹F, (C11, C22) (:func:`jaxbeam.control.reduced.mass_normal_system`): everything the forward
     path computes before the eigensolve."""
     return mass_normal_system(design(x)[0], LAYOUT, n_terms=n_terms)
 

@@ -5,9 +5,9 @@ Measures, in one process (plus two worker processes for the all-core figures), o
 
 * baseline — :mod:`benchmarks.baseline_numpy`, a Python loop per design (numpy/scipy, full 2N-state
   ``scipy.linalg.eig``), single process; cross-checked against jaxbeam's full solution;
-* forward — design → a_ij, b_i → M, K, K_c → reduced closed loop (:mod:`jaxbeam.reduced`) → damping of
+* forward — design → a_ij, b_i → M, K, K_c → reduced closed loop (:mod:`jaxbeam.control.reduced`) → damping of
   the 3 lowest modes, jit + vmap (batches above 1024 in chunks of 1024, forward and bound alike), batches 1, 64, 1024, 8192;
-* full — the same with jaxbeam's full 2N-state ``eigvals`` (:func:`jaxbeam.closed_loop.closed_loop_of_system`);
+* full — the same with jaxbeam's full 2N-state ``eigvals`` (:func:`jaxbeam.control.closed_loop.closed_loop_of_system`);
 * bound — ``eigh`` of the same N×N undamped problem (its symmetric standard form) alone, same batch and
   cores: no design can be evaluated faster than its undamped eigenproblem with these kernels;
 * gradient — reverse-mode gradient of the smooth minimum of the first two damping factors with respect to
@@ -264,7 +264,7 @@ def run(cfg: dict) -> dict:
     X = bm.sample_designs(max(Bmax, cfg["scan_batch"], cfg["full_batch"]), seed=0)
 
     # validate one concrete design of the family (the jitted paths skip checks)
-    from jaxbeam.closed_loop import check_design
+    from jaxbeam.control.closed_loop import check_design
 
     beam0, _ = bm.design(jnp.asarray(bm.NOMINAL))
     check_design(beam0, bm.LAYOUT, 8)

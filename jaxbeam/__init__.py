@@ -9,27 +9,35 @@ Importing jaxbeam enables float64 and guards against a CPU LAPACK deadlock (see 
 
 # Every module is imported here, outside any trace: a module first imported inside a jit trace would build
 # its module-level constants (materials, piezo constants) as tracers of that trace.
-# jaxbeam.closed_loop and jaxbeam.lqr stay the modules; on an assembled Structure the analyses are its methods
-# (s.closed_loop(g), s.lqr(w), …) or jaxbeam.modes / impulse_response / static_response.
-from . import (  # noqa: E402,F401
-    _config,  # noqa: F401  (must run before anything touches JAX)
-    closed_loop,
-    control_design,
-    lqr,
-    piezo,
-    response,
-    timoshenko,
-)
-from .beam import Beam, beam, box_beam, check_beam, diamond_beam
-from .closed_loop import ClosedLoop, Gains, gains
-from .design import Design, example_design, load_design, parse_design
-from .discretisation import Discretisation
-from .eigen import eigh_safe, generalized_eigh
-from .examples import EXAMPLES, box_beam_table_3_1, diamond_wing, uniform_laminate
-from .galerkin import MODELS, assemble
-from .laminate import Laminate, LaminateStiffness, hoop_free_stiffness, laminate, laminate_stiffness
-from .lqr import LQRResult, LQRWeights, lqr_weights
-from .materials import (
+from jaxbeam import _config  # noqa: F401,I001  (must run before anything touches JAX)
+# The old flat module paths (jaxbeam.closed_loop, jaxbeam.modes, …) are stubs that forward with a
+# DeprecationWarning (jaxbeam._moved). Importing them here, silently, puts them in sys.modules now, before the
+# imports below bind the functions of the same names (beam, laminate, modes): a later `from jaxbeam.modes
+# import X` then finds the stub in sys.modules and cannot rebind them.
+import jaxbeam.beam, jaxbeam.closed_loop, jaxbeam.control_design, jaxbeam.eigen, jaxbeam.examples  # noqa: E401,E402,F401,I001
+import jaxbeam.galerkin, jaxbeam.laminate, jaxbeam.lqr, jaxbeam.materials, jaxbeam.modes  # noqa: E401,E402,F401,I001
+import jaxbeam.piezo, jaxbeam.reduced, jaxbeam.response, jaxbeam.section, jaxbeam.timoshenko  # noqa: E401,E402,F401,I001
+import jaxbeam.validation, jaxbeam.cli_control, jaxbeam.cli_timoshenko, jaxbeam._toml  # noqa: E401,E402,F401,I001
+
+from jaxbeam.cases import timoshenko  # noqa: F401,E402
+from jaxbeam.cases.examples import EXAMPLES, box_beam_table_3_1, diamond_wing, uniform_laminate
+from jaxbeam.control import closed_loop, lqr, reduced, response  # noqa: F401
+from jaxbeam.control.closed_loop import ClosedLoop, Gains, gains
+from jaxbeam.control.lqr import LQRResult, LQRWeights, lqr_weights
+from jaxbeam.control.response import Response, impulse_response
+from jaxbeam.design import control_tables  # noqa: F401
+from jaxbeam.design.file import Design, example_design, load_design, parse_design
+from jaxbeam.design.parameters import Parameter, parameters
+from jaxbeam.dynamics.modes import Modes, frequencies, matrices, modes
+from jaxbeam.dynamics.static import StaticResponse, TipLoad, static_response
+from jaxbeam.linalg import eigh_safe, generalized_eigh
+from jaxbeam.structure import piezo  # noqa: F401
+from jaxbeam.structure.assembled import Structure, assemble_structure
+from jaxbeam.structure.beam import Beam, beam, box_beam, check_beam, diamond_beam
+from jaxbeam.structure.discretisation import Discretisation
+from jaxbeam.structure.galerkin import MODELS, assemble
+from jaxbeam.structure.laminate import Laminate, LaminateStiffness, hoop_free_stiffness, laminate, laminate_stiffness
+from jaxbeam.structure.materials import (
     GRAPHITE_EPOXY_IMPERIAL,
     GRAPHITE_EPOXY_TABLE_3_1,
     MATERIALS,
@@ -38,13 +46,7 @@ from .materials import (
     isotropic,
     orthotropic,
 )
-from .modes import Modes, frequencies, matrices, modes
-from .parametrisation import Parameter, parameters
-from .piezo import PiezoLayout, default_layout, piezo_layer, piezo_layout
-from .response import Response, impulse_response
-from .section import SectionProperties, box_points, diamond_points, section_properties
-from .static import StaticResponse, TipLoad, static_response
-from .structure import Structure, assemble_structure
+from jaxbeam.structure.section import SectionProperties, box_points, diamond_points, section_properties
 
 __version__ = "0.1.0"
 

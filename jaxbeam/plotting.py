@@ -22,7 +22,7 @@ def _finish(fig, path, title: str = "") -> None:
 
 def gain_sweep_figure(sweeps: Mapping[float, object], path, *, title: str = "", n_modes: int = 1):
     """Damped frequencies (rad/s) and damping factors of the first tracked modes against the gain, one
-    curve per ply angle. ``sweeps`` maps ply angle (deg) → :class:`~jaxbeam.closed_loop.SweepResult`."""
+    curve per ply angle. ``sweeps`` maps ply angle (deg) → :class:`~jaxbeam.control.closed_loop.SweepResult`."""
     fig, (ax_w, ax_x) = plt.subplots(1, 2, figsize=(11, 4.2))
     for angle, s in sweeps.items():
         for r in range(min(n_modes, s.eigenvalues.shape[1])):

@@ -104,7 +104,7 @@ def write_optimum(path: Path, cfg, res) -> Path:
     written in, with the discretisation it was optimized with), readable by every other command."""
     import tomli_w
 
-    from jaxbeam.parametrisation import design_table
+    from jaxbeam.design.parameters import design_table
 
     model = cfg.model
     values = model.expand({**dict(cfg.problem.space.fixed), **res.design})
@@ -173,7 +173,7 @@ def run_sweep(args) -> int:
 
 
 def run_sensitivity(args) -> int:
-    from jaxbeam.cli import discretisation_from_args, load_design_from_args
+    from jaxbeam.cli.main import discretisation_from_args, load_design_from_args
     from jaxbeam.provenance import provenance
 
     from .sensitivity import design_sensitivity

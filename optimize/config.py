@@ -62,10 +62,10 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxbeam._toml import check_keys, integer, number, read_toml
-from jaxbeam.design import load_design
-from jaxbeam.galerkin import MODELS
-from jaxbeam.parametrisation import unit_of as _unit_of
+from jaxbeam.design.file import load_design
+from jaxbeam.design.parameters import unit_of as _unit_of
+from jaxbeam.io.toml import check_keys, integer, number, read_toml
+from jaxbeam.structure.galerkin import MODELS
 
 from . import objectives as obj
 from .drivers import Problem

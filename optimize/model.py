@@ -6,7 +6,7 @@ one of the thesis's wings (``base``) — plus the discretisation and how many ou
 :meth:`WingModel.outputs` is a pure JAX function of a name → value mapping: jit it, vmap it over designs,
 differentiate it, rebuild it in a worker process.
 
-The variable names are those of :mod:`jaxbeam.parametrisation` (``ply_angle``, ``wall{i}_ply_angle_{k}``,
+The variable names are those of :mod:`jaxbeam.design.parameters` (``ply_angle``, ``wall{i}_ply_angle_{k}``,
 ``wall{i}_thickness``, ``point{i}_x``, ``width``, ``length``, ``piezo_thickness``, ``kv_flap``, …;
 ``jaxbeam variables DESIGN.toml`` lists a design's), plus **links**: a link ``name = {member: coefficient}``
 is a new variable that sets each member to coefficient × value (e.g. a CAS angle
@@ -28,12 +28,12 @@ import json
 import jax
 
 import jaxbeam
-from jaxbeam.closed_loop import adaptive_system, check_design, closed_loop_of_system
-from jaxbeam.design import example_raw, parse_design
-from jaxbeam.discretisation import DEFAULT_N_TERMS, Discretisation, warn_dropped
-from jaxbeam.examples import EXAMPLES, N_PLIES
-from jaxbeam.materials import get_material
-from jaxbeam.parametrisation import apply, check_names, parameters, unit_of
+from jaxbeam.cases.examples import EXAMPLES, N_PLIES
+from jaxbeam.control.closed_loop import adaptive_system, check_design, closed_loop_of_system
+from jaxbeam.design.file import example_raw, parse_design
+from jaxbeam.design.parameters import apply, check_names, parameters, unit_of
+from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation, warn_dropped
+from jaxbeam.structure.materials import get_material
 
 
 @functools.lru_cache(maxsize=64)
@@ -61,9 +61,9 @@ class WingModel:
 
     Attributes:
         base: a thesis wing (``"diamond-wing"`` or ``"box-beam"``: [θ]_n graphite-epoxy walls, the default
-            piezo layout of :func:`jaxbeam.piezo.default_layout`) when ``design`` is not given.
+            piezo layout of :func:`jaxbeam.structure.piezo.default_layout`) when ``design`` is not given.
         n_terms: Galerkin terms per field (static); default the design's ``[analysis]`` value, else
-            :data:`jaxbeam.discretisation.DEFAULT_N_TERMS` (10).
+            :data:`jaxbeam.structure.discretisation.DEFAULT_N_TERMS` (10).
         n_frequencies: how many of the lowest frequencies to output.
         n_plies, material: plies and built-in material of a ``base`` wing.
         piezo: compute the closed loop (needs piezo layers); default: whether the design has ``[piezo]``
@@ -126,7 +126,7 @@ class WingModel:
 
     @classmethod
     def from_design(cls, design, **kw) -> WingModel:
-        """A model of a loaded :class:`~jaxbeam.design.Design` (e.g. :func:`jaxbeam.design.load_design`)."""
+        """A model of a loaded :class:`~jaxbeam.design.file.Design` (e.g. :func:`jaxbeam.design.file.load_design`)."""
         return cls(design=canonical(design.raw), source=kw.pop("source", design.source), **kw)
 
     def _design(self):

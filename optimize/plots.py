@@ -43,7 +43,7 @@ def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n
 def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: float = 0.3, n: int = 1500):
     """Tip flapwise deflection after a unit tip impulse (1 N s), initial vs optimised design, under
     their velocity feedback."""
-    from jaxbeam.response import impulse_response
+    from jaxbeam.control.response import impulse_response
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 3.6))

@@ -3,7 +3,7 @@
 Plots: convergence history; the objective over the first two design variables (a brute-force grid
 evaluated with :func:`optimize.sweep.evaluate`) with the optimum marked; for damping problems the
 damping factor against K_v at the optimum and the tip impulse response before and after (when
-:mod:`jaxbeam.response` is available).
+:mod:`jaxbeam.control.response` is available).
 """
 
 from __future__ import annotations

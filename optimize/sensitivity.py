@@ -121,12 +121,12 @@ def finite_difference_check(
 
 def design_sensitivity(design, n_terms: int | None = None, n_modes: int = 4, model: str | None = None,
                        variables=None) -> SensitivityTable:
-    """:func:`sensitivity` of a loaded :class:`~jaxbeam.design.Design` with respect to ``variables`` (default
-    every independent parameter, :func:`jaxbeam.parametrisation.independent_names`: per-ply angles and thicknesses,
+    """:func:`sensitivity` of a loaded :class:`~jaxbeam.design.file.Design` with respect to ``variables`` (default
+    every independent parameter, :func:`jaxbeam.design.parameters.independent_names`: per-ply angles and thicknesses,
     section size or vertices, span, host material constants and, with piezo layers, layer thicknesses and
     gains). Outputs: the ``n_modes`` lowest frequencies (rad/s) and, when the design has ``[piezo]``, the
     closed-loop damping factors and damped frequencies (rad/s) of those modes."""
-    from jaxbeam.parametrisation import independent_names, parameters
+    from jaxbeam.design.parameters import independent_names, parameters
 
     from .model import WingModel
 

@@ -243,30 +243,17 @@ def save_npz(path, variables, samples, results) -> None:
 
 
 def track_modes(values: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """Order modes along a 1-D sweep by eigenvector continuity.
+    """Order modes along a 1-D sweep by eigenvector continuity (:func:`jaxbeam.dynamics.tracking.track`).
 
     Args:
         values: (S, k) per-point mode quantities (e.g. frequencies) in solver order.
         vectors: (S, n, k) the matching eigenvectors (columns).
 
     Returns:
-        (S, k) permutation indices: ``values[s, perm[s]]`` follows each branch of point 0 through the sweep
-        (maximum |cosine| assignment between consecutive points, Hungarian algorithm), so veering or
-        crossing modes are not mislabelled by sorting.
+        (S, k) permutation indices: ``values[s, perm[s]]`` follows each branch of point 0 through the sweep.
     """
-    from scipy.optimize import linear_sum_assignment
+    from jaxbeam.dynamics.tracking import track
 
-    values, vectors = np.asarray(values), np.asarray(vectors)
-    S, k = values.shape
-    perm = np.zeros((S, k), dtype=int)
-    perm[0] = np.arange(k)
-    prev = vectors[0]
-    for s in range(1, S):
-        cur = vectors[s]
-        a = prev / np.linalg.norm(prev, axis=0, keepdims=True)
-        b = cur / np.linalg.norm(cur, axis=0, keepdims=True)
-        overlap = np.abs(a.conj().T @ b)  # (k_prev, k_cur)
-        _, cols = linear_sum_assignment(-overlap)
-        perm[s] = cols
-        prev = cur[:, cols]
-    return perm
+    if np.shape(values)[:1] != np.shape(vectors)[:1] or np.shape(values)[1] != np.shape(vectors)[2]:
+        raise ValueError(f"values {np.shape(values)} and vectors {np.shape(vectors)} do not match (S, k) / (S, n, k)")
+    return track(vectors)

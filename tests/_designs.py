@@ -11,8 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import jaxbeam
-from jaxbeam.laminate import hoop_free_stiffness, laminate_stiffness
-from jaxbeam.section import section_properties
+from jaxbeam.structure.laminate import hoop_free_stiffness, laminate_stiffness
+from jaxbeam.structure.section import section_properties
 
 
 def convex_polygon(rng, n_vertices: int) -> np.ndarray:

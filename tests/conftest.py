@@ -6,7 +6,20 @@
 
 import jaxbeam  # noqa: I001  (must come first: x64 and the PJRT_NPROC guard)
 
+import os
+from pathlib import Path
+
+import jax
 import pytest
+
+# JAX's persistent compilation cache (docs/theory.md §8): a rerun of the suite, and every test that starts
+# an interpreter, loads compiled programs instead of compiling them again. JAXBEAM_TEST_CACHE overrides the
+# folder; an empty value turns it off.
+_CACHE = os.environ.get("JAXBEAM_TEST_CACHE", str(Path.home() / ".cache" / "jaxbeam" / "jax-test-cache"))
+if _CACHE:
+    jax.config.update("jax_compilation_cache_dir", _CACHE)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
 @pytest.fixture(scope="session")
@@ -22,7 +35,8 @@ PIEZO_N_TERMS = 6
 @pytest.fixture(scope="session")
 def diamond_adaptive():
     """(beam, default piezo layout, adaptive system at ``PIEZO_N_TERMS``) of the diamond wing at 30°."""
-    from jaxbeam import closed_loop, piezo
+    from jaxbeam.control import closed_loop
+    from jaxbeam.structure import piezo
 
     b = jaxbeam.diamond_wing(30.0)
     lay = piezo.default_layout("diamond-wing")

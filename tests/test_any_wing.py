@@ -23,9 +23,9 @@ from _designs import section_jit
 
 import jaxbeam
 from jaxbeam.cli import main
-from jaxbeam.design import example_design, example_raw, load_design, parse_design
-from jaxbeam.discretisation import dropped_couplings
-from jaxbeam.parametrisation import parameters
+from jaxbeam.design.file import example_design, example_raw, load_design, parse_design
+from jaxbeam.design.parameters import parameters
+from jaxbeam.structure.discretisation import dropped_couplings
 from optimize.model import WingModel
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -355,9 +355,9 @@ def test_bad_problem_piezo_without_piezo_table(tmp_path, capsys):
 
 
 def test_thesis_wing_model_equals_direct_closed_loop():
-    # module paths, not the package attributes (jaxbeam.closed_loop may name the function or the module)
-    from jaxbeam.closed_loop import closed_loop, gains
-    from jaxbeam.piezo import default_layout
+    # module paths, not the package attributes (jaxbeam.control.closed_loop may name the function or the module)
+    from jaxbeam.control.closed_loop import closed_loop, gains
+    from jaxbeam.structure.piezo import default_layout
 
     model = WingModel(base="diamond-wing", piezo=True, n_frequencies=2, n_terms=8)
     assert WingModel(base="diamond-wing").n_terms == 10  # the one default discretisation (CHANGELOG.md)

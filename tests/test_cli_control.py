@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from jaxbeam.cli import main
-from jaxbeam.control_design import parse_control, parse_piezo
-from jaxbeam.materials import MATERIALS
+from jaxbeam.design.control_tables import parse_control, parse_piezo
+from jaxbeam.structure.materials import MATERIALS
 
 pytestmark = pytest.mark.timeout(300)
 

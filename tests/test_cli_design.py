@@ -10,7 +10,7 @@ import pytest
 
 import jaxbeam
 from jaxbeam.cli import main
-from jaxbeam.design import example_raw, load_design, parse_design
+from jaxbeam.design.file import example_raw, load_design, parse_design
 
 ROOT = Path(__file__).resolve().parents[1]
 

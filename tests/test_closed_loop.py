@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import jaxbeam as jb
-from jaxbeam import closed_loop as cl
-from jaxbeam import piezo as pz
+from jaxbeam.control import closed_loop as cl
+from jaxbeam.structure import piezo as pz
 
 pytestmark = pytest.mark.timeout(300)
 NT = 6  # = conftest.PIEZO_N_TERMS (the shared diamond_adaptive fixture)

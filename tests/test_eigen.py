@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg as sl
 
 import jaxbeam
-from jaxbeam.eigen import cluster_ids, eigh_safe
+from jaxbeam.linalg import cluster_ids, eigh_safe
 
 
 def _spd(rng, n, cond):

@@ -7,7 +7,7 @@ import scipy.optimize as so
 from _designs import assemble_jit, freqs_jit, geigh_jit, random_sections, section_jit
 
 import jaxbeam
-from jaxbeam.galerkin import basis_values
+from jaxbeam.structure.galerkin import basis_values
 
 # Euler–Bernoulli clamped-free roots of cos βL cosh βL = -1
 EB_ROOTS = np.array([1.875104068711961, 4.694091132974175, 7.854757438237613])

@@ -9,7 +9,7 @@ import pytest
 from jax.test_util import check_grads
 
 import jaxbeam
-from jaxbeam.materials import Orthotropic
+from jaxbeam.structure.materials import Orthotropic
 
 # --- check_grads through the whole chain ------------------------------------------------------------------
 #
@@ -128,7 +128,7 @@ def _pair_quantities(theta, solver):
     n = N_DIAMOND
     X2 = X[:, :2]
     u0_energy = jnp.sum(X2[:n] * (M @ X2)[:n])
-    tip = jnp.asarray(jaxbeam.galerkin.basis_values(n, 1, [1.0]))[:, 0]
+    tip = jnp.asarray(jaxbeam.structure.galerkin.basis_values(n, 1, [1.0]))[:, 0]
     tip_norm = jnp.sum((tip @ X2[:n]) ** 2 + (tip @ X2[n : 2 * n]) ** 2)  # fields (u0, v0, θx, θy)
     return jnp.stack([jnp.sqrt(lam[0]), u0_energy, tip_norm])
 
@@ -157,7 +157,7 @@ def test_diamond_omega1_gradient_matches_central_difference(theta):
 
 
 def test_diamond_gradients_through_public_api():
-    # ω1 and the pair's summed chordwise energy share from jaxbeam.modes; by the 90° symmetry that share is
+    # ω1 and the pair's summed chordwise energy share from jaxbeam.dynamics.modes; by the 90° symmetry that share is
     # exactly 1 at every angle, so its (eigenvector-based) derivative must come out finite and zero
     def quantities(theta):
         m = jaxbeam.modes(jaxbeam.diamond_wing(theta), n_terms=N_DIAMOND)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import jaxbeam
-from jaxbeam.laminate import (
+from jaxbeam.structure.laminate import (
     SHEAR_CORRECTION,
     hoop_free_stiffness,
     laminate_stiffness,
@@ -20,7 +20,7 @@ RTOL = 1e-12
 
 
 def _read_ochsner():
-    text = resources.files("jaxbeam").joinpath("data/clt_ochsner_4_2.csv").read_text()
+    text = resources.files("jaxbeam.cases").joinpath("data/clt_ochsner_4_2.csv").read_text()
     rows = [r for r in csv.DictReader(line for line in text.splitlines() if not line.startswith("#"))]
     return {r["quantity"]: (float(r["value"]), r["unit"]) for r in rows}
 

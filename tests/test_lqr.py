@@ -8,9 +8,9 @@ import scipy.linalg as sl
 from jax.test_util import check_grads
 
 import jaxbeam as jb
-from jaxbeam import closed_loop as cl
-from jaxbeam import lqr as lq
-from jaxbeam import piezo as pz
+from jaxbeam.control import closed_loop as cl
+from jaxbeam.control import lqr as lq
+from jaxbeam.structure import piezo as pz
 
 pytestmark = pytest.mark.timeout(300)
 NT = 6  # = conftest.PIEZO_N_TERMS (the shared diamond_adaptive fixture)

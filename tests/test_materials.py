@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import jaxbeam
-from jaxbeam.materials import (
+from jaxbeam.structure.materials import (
     GRAPHITE_EPOXY_IMPERIAL,
     GRAPHITE_EPOXY_TABLE_3_1,
     LBF_S2_PER_IN4,

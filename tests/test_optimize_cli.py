@@ -103,7 +103,7 @@ def test_sweep_file_errors():
 
 @pytest.mark.slow  # starts interpreters
 def test_model_imported_lazily_inside_a_trace_does_not_break_later_calls():
-    # Regression: optimize.model once imported jaxbeam.piezo inside the traced function; the module's
+    # Regression: optimize.model once imported jaxbeam.structure.piezo inside the traced function; the module's
     # constants then became tracers of that trace and later compiled functions failed with
     # "Execution supplied 1 arguments but compiled program expected N".
     code = (

@@ -183,7 +183,7 @@ def test_sensitivity_matches_finite_differences_and_scaling_laws():
 
 
 def test_design_sensitivity_homogeneity():
-    from jaxbeam.design import example_design
+    from jaxbeam.design.file import example_design
     from optimize.sensitivity import design_sensitivity
 
     tab = design_sensitivity(example_design("box-beam", 30.0), n_terms=6, n_modes=2)

@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 
 import jaxbeam as jb
-from jaxbeam import closed_loop as cl
-from jaxbeam import piezo as pz
-from jaxbeam.laminate import laminate_stiffness
-from jaxbeam.materials import reduced_stiffness
+from jaxbeam.control import closed_loop as cl
+from jaxbeam.structure import piezo as pz
+from jaxbeam.structure.galerkin import basis_values
+from jaxbeam.structure.laminate import laminate_stiffness
+from jaxbeam.structure.materials import reduced_stiffness
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -104,7 +105,7 @@ def test_tip_rotation_vectors_and_control_matrix():
     assert np.allclose(Kc, Kc.T) and np.linalg.matrix_rank(Kc) == 2
     # unshearable model: θx = −v_P'
     Fu = np.asarray(pz.tip_rotation_vectors("unshearable", n, 2.0))
-    assert np.allclose(Fu[n:, 0], -jb.galerkin.basis_values(n, 2, 1.0, 1)[:, 0] / 2.0)
+    assert np.allclose(Fu[n:, 0], -basis_values(n, 2, 1.0, 1)[:, 0] / 2.0)
     with pytest.raises(ValueError, match="extension-twist"):
         pz.tip_rotation_vectors("extension-twist", n, 2.0)
 

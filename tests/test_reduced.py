@@ -1,4 +1,4 @@
-"""The reduced closed-loop solver (jaxbeam.reduced) against the full 2N-state solution.
+"""The reduced closed-loop solver (jaxbeam.control.reduced) against the full 2N-state solution.
 
 Pipelines with eigh → state matrix → eigvals can hit the 2-core LAPACK deadlock without PJRT_NPROC=1
 (docs/theory.md §8); conftest imports jaxbeam first, which sets it.
@@ -11,20 +11,20 @@ import pytest
 from jax.test_util import check_grads
 
 import jaxbeam  # noqa: F401  (first)
-from jaxbeam.beam import Beam
-from jaxbeam.closed_loop import adaptive_system, closed_loop, gains
-from jaxbeam.eigen import cholesky_inverse
-from jaxbeam.examples import uniform_laminate
-from jaxbeam.galerkin import has_kronecker_mass, mass_normal_form
-from jaxbeam.materials import GRAPHITE_EPOXY_TABLE_3_1
-from jaxbeam.piezo import piezo_layer, piezo_layout
-from jaxbeam.reduced import (
+from jaxbeam.cases.examples import uniform_laminate
+from jaxbeam.control.closed_loop import adaptive_system, closed_loop, gains
+from jaxbeam.control.reduced import (
     modal_inputs,
     reduced_closed_loop,
     reduced_closed_loop_of_design,
     reduced_closed_loop_of_system,
     undamped_modal_inputs,
 )
+from jaxbeam.linalg import cholesky_inverse
+from jaxbeam.structure.beam import Beam
+from jaxbeam.structure.galerkin import has_kronecker_mass, mass_normal_form
+from jaxbeam.structure.materials import GRAPHITE_EPOXY_TABLE_3_1
+from jaxbeam.structure.piezo import piezo_layer, piezo_layout
 
 N_TERMS = 8
 LAYOUT = piezo_layout([piezo_layer("flap", 1e-3, "PZT-4"), piezo_layer("chord", 1e-3, "PZT-4")])
@@ -122,7 +122,7 @@ def test_cholesky_inverse_and_its_derivative():
 def _objective(path: str, n_terms=6):
     """Sum of the first two damping factors (symmetric in a degenerate pair) of the diamond vs ply angle,
     K_v and the piezo thickness, through the K-factor path (given M, K) or the design path (mass-normal
-    form, :func:`~jaxbeam.reduced.reduced_closed_loop_of_design`)."""
+    form, :func:`~jaxbeam.control.reduced.reduced_closed_loop_of_design`)."""
 
     def f(p):
         beam = jaxbeam.diamond_wing(p[0])

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import jaxbeam as jb
-from jaxbeam import closed_loop as cl
-from jaxbeam import piezo as pz
-from jaxbeam import response as rs
+from jaxbeam.control import closed_loop as cl
+from jaxbeam.control import response as rs
+from jaxbeam.structure import piezo as pz
 
 pytestmark = pytest.mark.timeout(300)
 NT = 6

@@ -5,7 +5,7 @@ import pytest
 from _designs import convex_polygon, freqs_jit, random_laminate, random_sections, section_jit, wall_k_jit
 
 import jaxbeam
-from jaxbeam.section import section_properties
+from jaxbeam.structure.section import section_properties
 
 RTOL = 1e-12
 
@@ -135,7 +135,7 @@ def test_cus_box_couplings_a25_minus_a34():
 
 def test_random_sections_symmetric_positive_definite():
     for pts, lam, cus in random_sections(0, 8):
-        jaxbeam.section.check_section(pts, lam)
+        jaxbeam.structure.section.check_section(pts, lam)
         s = section_jit(pts, lam)
         for name, m in (("a", np.asarray(s.a)), ("mu", np.asarray(s.mu))):
             np.testing.assert_allclose(m, m.T, rtol=0, atol=0)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 import jaxbeam
-from jaxbeam.closed_loop import adaptive_system, closed_loop, gains
-from jaxbeam.design import load_design
-from jaxbeam.discretisation import Discretisation, dropped_couplings
-from jaxbeam.piezo import default_layout
-from jaxbeam.static import TipLoad, static_response, tip_operator
+from jaxbeam.control.closed_loop import adaptive_system, closed_loop, gains
+from jaxbeam.design.file import load_design
+from jaxbeam.dynamics.static import TipLoad, static_response, tip_operator
+from jaxbeam.structure.discretisation import Discretisation, dropped_couplings
+from jaxbeam.structure.piezo import default_layout
 
 D8 = Discretisation(n_terms=8)
 
@@ -41,7 +41,7 @@ def test_analyses_of_the_structure_match_the_design_paths(diamond):
     # reduced model: the lowest m = 8 modes + 2 orders of static correction (docs/theory.md §8: 1e-5 … 1e-9)
     np.testing.assert_allclose(np.asarray(red.damping), np.asarray(ref.damping), rtol=1e-6)
     m = s.modes()
-    ab = jaxbeam.piezo.adaptive_beam(beam, lay)
+    ab = jaxbeam.structure.piezo.adaptive_beam(beam, lay)
     np.testing.assert_allclose(np.asarray(m.frequencies), np.asarray(jaxbeam.modes(ab, n_terms=8).frequencies), rtol=1e-12)
     lq = s.lqr()
     assert np.all(np.asarray(lq.damping)[:2] > 0)

@@ -1,4 +1,4 @@
-"""Piezo-laminated Timoshenko beam of thesis sec. 4.4.1 (Tables 4.2–4.7): jaxbeam.timoshenko."""
+"""Piezo-laminated Timoshenko beam of thesis sec. 4.4.1 (Tables 4.2–4.7): jaxbeam.cases.timoshenko."""
 
 import argparse  # noqa: I001  (jaxbeam is imported before jax: it enables float64)
 import json
@@ -10,10 +10,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxbeam import timoshenko as tb
-from jaxbeam.cli_timoshenko import published_rows, register, validation_rows
-from jaxbeam.laminate import rotated_reduced_stiffness
-from jaxbeam.materials import reduced_stiffness
+from jaxbeam.cases import timoshenko as tb
+from jaxbeam.cli.timoshenko import published_rows, register, validation_rows
+from jaxbeam.structure.laminate import rotated_reduced_stiffness
+from jaxbeam.structure.materials import reduced_stiffness
 
 G_MAX = {"symmetric": 24.3, "nonsymmetric": 21.55}
 

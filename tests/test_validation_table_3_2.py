@@ -11,7 +11,7 @@ import jaxbeam
 
 
 def _table_3_2():
-    text = resources.files("jaxbeam").joinpath("data/box_beam_table_3_2.csv").read_text()
+    text = resources.files("jaxbeam.cases").joinpath("data/box_beam_table_3_2.csv").read_text()
     rows = list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
     return {float(r["theta_deg"]): np.array([float(r[f"omega_{k}"]) for k in range(1, 5)]) for r in rows}
 

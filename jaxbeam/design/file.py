@@ -22,7 +22,7 @@ Format (all SI; angles in degrees)::
     [beam]
     length = 0.254          # m
 
-Optional ``[piezo]`` and ``[control]`` tables are handed to :mod:`jaxbeam.control_design` when it is
+Optional ``[piezo]`` and ``[control]`` tables are handed to :mod:`jaxbeam.design.control_tables` when it is
 installed (piezoelectric layers and feedback gains).
 """
 
@@ -32,12 +32,12 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from ._toml import check_keys, number, numbers, read_toml
-from .beam import Beam, box_beam, diamond_beam
-from .beam import beam as make_beam
-from .examples import BOX, DIAMOND, EXAMPLES, N_PLIES
-from .laminate import laminate
-from .materials import MATERIALS, Orthotropic, orthotropic
+from jaxbeam.cases.examples import BOX, DIAMOND, EXAMPLES, N_PLIES
+from jaxbeam.io.toml import check_keys, number, numbers, read_toml
+from jaxbeam.structure.beam import Beam, box_beam, diamond_beam
+from jaxbeam.structure.beam import beam as make_beam
+from jaxbeam.structure.laminate import laminate
+from jaxbeam.structure.materials import MATERIALS, Orthotropic, orthotropic
 
 _TOP = {"materials", "section", "laminate", "beam", "piezo", "control", "analysis"}
 _MATERIAL_KEYS = ("E1", "E2", "E3", "G12", "G13", "G23", "nu12", "nu13", "nu23", "rho")
@@ -48,7 +48,7 @@ _BEAM_KEYS = ("length",)
 
 @dataclasses.dataclass(frozen=True)
 class Design:
-    """A loaded design: the :class:`~jaxbeam.beam.Beam`, the materials it may name, the parsed TOML
+    """A loaded design: the :class:`~jaxbeam.structure.beam.Beam`, the materials it may name, the parsed TOML
     (``raw``), and the parsed ``[piezo]``/``[control]`` tables (``None`` when absent)."""
 
     beam: Beam
@@ -70,7 +70,7 @@ class Design:
 
     def gains(self):
         """The design's feedback gains (``[control]``, else zero)."""
-        from .closed_loop import gains
+        from jaxbeam.control.closed_loop import gains
 
         return self.control.gains if self.control is not None else gains()
 
@@ -121,16 +121,16 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     piezo = control = None
     if "piezo" in data or "control" in data:
         try:
-            from . import control_design
+            from jaxbeam.design import control_tables as control_design
         except ImportError as err:  # pragma: no cover - depends on installation
-            raise ValueError("[piezo]/[control] tables need jaxbeam.control_design, which is not available") from err
+            raise ValueError("[piezo]/[control] tables need jaxbeam.design.control_tables, which is not available") from err
         if "piezo" in data:
             piezo = control_design.parse_piezo(data["piezo"], materials)
         if "control" in data:
             control = control_design.parse_control(data["control"])
     analysis = None
     if "analysis" in data:
-        from .discretisation import parse_analysis
+        from jaxbeam.structure.discretisation import parse_analysis
 
         analysis = parse_analysis(data["analysis"])
     return Design(beam=b, raw=data, materials=materials, source=source, piezo=piezo, control=control, analysis=analysis)
@@ -221,9 +221,9 @@ def example_raw(
     name: str, ply_angle_deg: float, *, n_plies: int = N_PLIES, material: str = "graphite-epoxy-table-3.1",
     piezo: bool = False, piezo_thickness: float | None = None,
 ) -> dict[str, Any]:
-    """The DESIGN.toml dictionary of a built-in example (see :mod:`jaxbeam.examples`): [θ]_n walls of a
+    """The DESIGN.toml dictionary of a built-in example (see :mod:`jaxbeam.cases.examples`): [θ]_n walls of a
     built-in material and, with ``piezo``, the documented default layout
-    (:data:`jaxbeam.piezo.DEFAULT_LAYOUTS`; ``piezo_thickness`` overrides every layer's thickness, m)."""
+    (:data:`jaxbeam.structure.piezo.DEFAULT_LAYOUTS`; ``piezo_thickness`` overrides every layer's thickness, m)."""
     if name not in EXAMPLES:
         raise ValueError(f"unknown example {name!r}; choose one of {sorted(EXAMPLES)}")
     geo, shape = (BOX, "box") if name == "box-beam" else (DIAMOND, "diamond")
@@ -237,7 +237,7 @@ def example_raw(
         "beam": {"length": geo["length"]},
     }
     if piezo:
-        from .piezo import CHANNELS, DEFAULT_LAYOUTS
+        from jaxbeam.structure.piezo import CHANNELS, DEFAULT_LAYOUTS
 
         spec = DEFAULT_LAYOUTS[name]
         raw["piezo"] = {}

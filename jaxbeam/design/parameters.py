@@ -1,6 +1,6 @@
 """Named design parameters of any design: the variables a sweep, an optimizer or a sensitivity table can set.
 
-A :class:`~jaxbeam.design.Design` (a DESIGN.toml, a built-in example, or one built in Python) offers every
+A :class:`~jaxbeam.design.file.Design` (a DESIGN.toml, a built-in example, or one built in Python) offers every
 quantity below by a plain identifier (usable as a CSV header, a Zarr or an OpenMDAO name). Walls are
 numbered from 0 as in the polygon (wall i runs from vertex i to vertex i + 1) and in ``[piezo] walls``;
 plies from 1, inner (n = −h/2) to outer (docs/theory.md §1, §11). Units are SI except angles (degrees).
@@ -45,10 +45,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .beam import Beam
-from .laminate import Laminate
-from .materials import Orthotropic
-from .section import box_points, diamond_points
+from jaxbeam.structure.beam import Beam
+from jaxbeam.structure.laminate import Laminate
+from jaxbeam.structure.materials import Orthotropic
+from jaxbeam.structure.section import box_points, diamond_points
 
 MATERIAL_CONSTANTS = Orthotropic.field_names
 _MATERIAL_UNITS = {"E1": "Pa", "E2": "Pa", "E3": "Pa", "G12": "Pa", "G13": "Pa", "G23": "Pa",
@@ -158,7 +158,7 @@ def _host_material(beam: Beam) -> Orthotropic | None:
 
 
 def parameters(design) -> list[Parameter]:
-    """Every named parameter ``design`` (a :class:`~jaxbeam.design.Design`) offers, with its value now."""
+    """Every named parameter ``design`` (a :class:`~jaxbeam.design.file.Design`) offers, with its value now."""
     b = design.beam
     walls = _walls(b)
     V = len(walls)
@@ -341,7 +341,7 @@ def _points(design, values, parsed) -> jax.Array:
 
 def design_table(design, values: Mapping[str, float], analysis=None) -> dict:
     """A complete DESIGN.toml dictionary of ``design`` with the named (concrete) ``values`` written in, and
-    ``analysis`` (a :class:`~jaxbeam.discretisation.Discretisation`) as its ``[analysis]`` table.
+    ``analysis`` (a :class:`~jaxbeam.structure.discretisation.Discretisation`) as its ``[analysis]`` table.
 
     Values are written where the file states them (the same floats, so TOML round-trips them exactly); a
     per-wall name on a CUS laminate turns it into per-wall lists, a vertex of a box or diamond turns the
@@ -349,7 +349,7 @@ def design_table(design, values: Mapping[str, float], analysis=None) -> dict:
     ``[control] kp``/``kv`` = [flap, chord]."""
     import copy
 
-    from .materials import MATERIALS
+    from jaxbeam.structure.materials import MATERIALS
 
     check_names(design, list(values))
     raw = copy.deepcopy(design.raw)

@@ -8,7 +8,7 @@ A tip load P = (F_x, F_y, F_z, M_z, M_x, M_y) does the virtual work
              + M_x\,\delta\theta_x(L) + M_y\,\delta\theta_y(L) = P^T E\,\delta q,
 
 where E (6×N) evaluates the model's generalized tip displacements d = (u0, v0, w0, φ, θx, θy)(L) = E q from
-its Galerkin coordinates (the velocity operator T of :mod:`jaxbeam.galerkin` at ξ = 1: for the unshearable
+its Galerkin coordinates (the velocity operator T of :mod:`jaxbeam.structure.galerkin` at ξ = 1: for the unshearable
 model θx = −v_P', θy = −u_P'). Then K q = Eᵀ P (eq 3.37's K, Hamilton's principle without inertia) and
 
 .. math::
@@ -33,9 +33,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._pytree import pytree_dataclass
-from ._validation import concrete, require_finite
-from .galerkin import PHI, TX, TY, U0, V0, W0, basis_values, get_model
+from jaxbeam._pytree import pytree_dataclass
+from jaxbeam._validation import concrete, require_finite
+from jaxbeam.structure.galerkin import PHI, TX, TY, U0, V0, W0, basis_values, get_model
 
 #: generalized tip displacements, in the order of :class:`TipLoad`'s conjugate loads
 TIP_COMPONENTS = ("u0", "v0", "w0", "phi", "theta_x", "theta_y")
@@ -109,7 +109,7 @@ class StaticResponse:
 
 
 def static_response(structure, load: TipLoad) -> StaticResponse:
-    """Static deflection of an assembled :class:`~jaxbeam.structure.Structure` under tip loads (traceable;
+    """Static deflection of an assembled :class:`~jaxbeam.structure.assembled.Structure` under tip loads (traceable;
     differentiable in every leaf of the structure and the load)."""
     d = structure.discretisation
     P = load.vector()

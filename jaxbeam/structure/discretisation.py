@@ -20,9 +20,9 @@ import dataclasses
 import jax
 import numpy as np
 
-from ._toml import check_keys, integer
-from .galerkin import MODELS, get_model
-from .section import section_properties
+from jaxbeam.io.toml import check_keys, integer
+from jaxbeam.structure.galerkin import MODELS, get_model
+from jaxbeam.structure.section import section_properties
 
 #: ω1…ω4 of the thesis's beams converge to 1e-5 by 10 terms (docs/theory.md §3).
 DEFAULT_N_TERMS = 10
@@ -37,7 +37,7 @@ class Discretisation:
     """Static discretisation of the Galerkin model.
 
     Attributes:
-        model: Galerkin model name (:data:`jaxbeam.galerkin.MODELS`).
+        model: Galerkin model name (:data:`jaxbeam.structure.galerkin.MODELS`).
         n_terms: admissible functions per unknown field (1 … 40).
         n_gauss: Gauss points per wall for the section integrals (≥ 1).
     """

@@ -1,7 +1,7 @@
 """``jaxbeam`` command line: a thin argparse front end (all numerics live in the library).
 
 Subcommands: ``modes``, ``section``, ``validate`` and, where their modules are present, ``timoshenko``
-(:mod:`jaxbeam.cli_timoshenko`) and the control commands of :mod:`jaxbeam.cli_control`.
+(:mod:`jaxbeam.cli.timoshenko`) and the control commands of :mod:`jaxbeam.cli.control`.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ def _add_design_args(p: argparse.ArgumentParser) -> None:
 
 
 def load_design_from_args(args):
-    """The :class:`~jaxbeam.design.Design` named by ``design`` or ``--example`` (exactly one)."""
-    from .design import example_design, load_design
+    """The :class:`~jaxbeam.design.file.Design` named by ``design`` or ``--example`` (exactly one)."""
+    from jaxbeam.design.file import example_design, load_design
 
     if (args.design is None) == (args.example is None):
         raise ValueError("give either a DESIGN.toml file or --example NAME (not both)")
@@ -36,14 +36,14 @@ def load_design_from_args(args):
 
 def discretisation_from_args(args, design):
     """The command line's ``--n-terms``/``--model``, else the design's ``[analysis]``, else the defaults."""
-    from .discretisation import Discretisation
+    from jaxbeam.structure.discretisation import Discretisation
 
     base = design.analysis if design.analysis is not None else Discretisation()
     return base.replace(n_terms=getattr(args, "n_terms", None), model=getattr(args, "model", None))
 
 
 def _cmd_variables(args) -> int:
-    from .parametrisation import parameters
+    from jaxbeam.design.parameters import parameters
 
     d = load_design_from_args(args)
     ps = parameters(d)
@@ -59,8 +59,8 @@ def _cmd_variables(args) -> int:
 
 
 def _cmd_modes(args) -> int:
-    from .discretisation import warn_dropped
-    from .modes import modes
+    from jaxbeam.dynamics.modes import modes
+    from jaxbeam.structure.discretisation import warn_dropped
 
     d = load_design_from_args(args)
     disc = discretisation_from_args(args, d)
@@ -72,11 +72,11 @@ def _cmd_modes(args) -> int:
     k = min(args.count, f.size)
     conv = None
     if args.convergence:
-        from .convergence import convergence
+        from jaxbeam.dynamics.convergence import convergence
 
         conv = convergence(d, discretisation=disc, n_modes=k, piezo=False)  # modes: the host beam
     if args.json:
-        from .provenance import provenance
+        from jaxbeam.provenance import provenance
 
         out = {"frequencies_rad_s": f[:k].tolist(), "labels": labels[:k], "n_terms": args.n_terms, "model": args.model}
         if conv is not None:
@@ -98,7 +98,7 @@ def _cmd_modes(args) -> int:
 
 
 def _cmd_section(args) -> int:
-    from .section import STRAIN_NAMES
+    from jaxbeam.structure.section import STRAIN_NAMES
 
     d = load_design_from_args(args)
     sec = d.beam.section()
@@ -112,7 +112,9 @@ def _cmd_section(args) -> int:
         "centroid": np.asarray(sec.centroid).tolist(),
     }
     if args.json:
-        print(json.dumps(out))
+        from jaxbeam.provenance import provenance
+
+        print(json.dumps({**out, "provenance": provenance("jaxbeam section", design=d.source, theory="librescu-song")}))
         return 0
     print(f"{d.source}: enclosed area {out['area']:.6g} m^2, perimeter {out['perimeter']:.6g} m")
     print("stiffness quantities a_ij (SI; indices 1..7 = " + ", ".join(STRAIN_NAMES) + ")")
@@ -125,12 +127,14 @@ def _cmd_section(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from .validation import all_rows
+    from jaxbeam.cases.validation import all_rows
 
     rows = all_rows()
     bad = [r for r in rows if not r["ok"]]
     if args.json:
-        print(json.dumps({"rows": rows, "failed": len(bad)}))
+        from jaxbeam.provenance import provenance
+
+        print(json.dumps({"rows": rows, "failed": len(bad), "provenance": provenance("jaxbeam validate")}))
     else:
         print(f"{'table':<14} {'case':<46} {'quantity':<26} {'column':<18} {'ours':>14} {'published':>14} {'error %':>9} {'tol %':>7}  ")
         for r in rows:
@@ -145,7 +149,7 @@ def _cmd_validate(args) -> int:
     return 1 if bad else 0
 
 
-_PLUGINS = ("jaxbeam.cli_timoshenko", "jaxbeam.cli_control", "optimize.cli")
+_PLUGINS = ("jaxbeam.cli.timoshenko", "jaxbeam.cli.control", "optimize.cli")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -188,16 +192,19 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     import warnings
 
-    warnings.formatwarning = lambda msg, cat, *a, **k: f"jaxbeam: warning: {msg}\n"
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "n_terms", 1) is not None and getattr(args, "n_terms", 1) < 1:
         parser.exit(2, f"jaxbeam: error: --n-terms={args.n_terms} must be >= 1\n")
+    plain = warnings.formatwarning  # one line per warning while the command runs, restored after
+    warnings.formatwarning = lambda msg, cat, *a, **k: f"jaxbeam: warning: {msg}\n"
     try:
         return int(args.func(args) or 0)
     except ValueError as err:
         print(f"jaxbeam: error: {err}", file=sys.stderr)
         return 2
+    finally:
+        warnings.formatwarning = plain
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -20,8 +20,8 @@ import dataclasses
 
 import numpy as np
 
-from .beam import Beam
-from .discretisation import MAX_N_TERMS, Discretisation
+from jaxbeam.structure.beam import Beam
+from jaxbeam.structure.discretisation import MAX_N_TERMS, Discretisation
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,9 +65,9 @@ def _rel(a, b) -> np.ndarray:
 def convergence(design, layout=None, *, discretisation: Discretisation | None = None, gains=None, n_modes: int = 4,
                 rtol: float = 1e-5, piezo: bool = True) -> Convergence:
     """The n → n + 2 change of the ``n_modes`` lowest frequencies (and closed-loop damping, when the design has
-    piezo layers) of a :class:`~jaxbeam.design.Design` (``piezo=False``: its host beam alone) or a bare beam
+    piezo layers) of a :class:`~jaxbeam.design.file.Design` (``piezo=False``: its host beam alone) or a bare beam
     (+ ``layout``)."""
-    from .structure import assemble_structure
+    from jaxbeam.structure.assembled import assemble_structure
 
     if isinstance(design, (list, tuple)):
         raise ValueError("convergence(design, layout=...): pass the beam and its layout separately")

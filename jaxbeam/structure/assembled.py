@@ -8,11 +8,11 @@ This is the hub every analysis works on. Build it once,
     s.modes(); s.closed_loop(g, solver="reduced"); s.lqr(w)
     s.impulse_response(t, law="velocity", g=g); s.static_response(jaxbeam.TipLoad(fy=10.0))
 
-and every analysis is one function of it: the methods are the analyses of :mod:`jaxbeam.modes`,
-:mod:`jaxbeam.closed_loop` (full or reduced: an option), :mod:`jaxbeam.lqr`, :mod:`jaxbeam.response` and
-:mod:`jaxbeam.static`, which also accept the structure as their first argument (the methods import them
+and every analysis is one function of it: the methods are the analyses of :mod:`jaxbeam.dynamics.modes`,
+:mod:`jaxbeam.control.closed_loop` (full or reduced: an option), :mod:`jaxbeam.control.lqr`, :mod:`jaxbeam.control.response` and
+:mod:`jaxbeam.dynamics.static`, which also accept the structure as their first argument (the methods import them
 lazily, as a facade: this module itself depends on the structure layer only). :class:`Structure` is a frozen pytree: M, K, F, C, the mass and the
-span are array leaves (jit, vmap and grad pass through it), the :class:`~jaxbeam.discretisation.Discretisation`
+span are array leaves (jit, vmap and grad pass through it), the :class:`~jaxbeam.structure.discretisation.Discretisation`
 is static.
 
 Contents (docs/theory.md §3, §5): the Galerkin mass and stiffness of host + piezo plies (eqs 3.36–3.37,
@@ -26,11 +26,11 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from ._pytree import pytree_dataclass, static_field
-from .beam import Beam, check_beam
-from .discretisation import Discretisation
-from .galerkin import assemble, get_model
-from .piezo import (
+from jaxbeam._pytree import pytree_dataclass, static_field
+from jaxbeam.structure.beam import Beam, check_beam
+from jaxbeam.structure.discretisation import Discretisation
+from jaxbeam.structure.galerkin import assemble, get_model
+from jaxbeam.structure.piezo import (
     ChannelCoefficients,
     PiezoLayout,
     adaptive_beam,
@@ -38,7 +38,7 @@ from .piezo import (
     check_layout,
     tip_rotation_vectors,
 )
-from .section import section_properties
+from jaxbeam.structure.section import section_properties
 
 
 @pytree_dataclass
@@ -50,10 +50,10 @@ class Structure:
         F: tip-rotation vectors [F_x, F_y] (N×2): θx(L) = F_xᵀq, θy(L) = F_yᵀq (zero for a model without
             bending rotations).
         c: (C11, C22), N m/rad; zero for a channel without a layer.
-        coefficients: the :class:`~jaxbeam.piezo.ChannelCoefficients` (actuator, sensor, thickness, present).
+        coefficients: the :class:`~jaxbeam.structure.piezo.ChannelCoefficients` (actuator, sensor, thickness, present).
         length: span L, m.
         mass: total mass of host and piezo plies b1·L, kg.
-        discretisation: the static :class:`~jaxbeam.discretisation.Discretisation` (model, n_terms, n_gauss).
+        discretisation: the static :class:`~jaxbeam.structure.discretisation.Discretisation` (model, n_terms, n_gauss).
     """
 
     M: jax.Array
@@ -82,41 +82,41 @@ class Structure:
     # --- the analyses (facade over the analysis modules) ----------------------------------------------
 
     def modes(self):
-        """Natural frequencies and modes (:func:`jaxbeam.modes.modes`)."""
-        from .modes import modes
+        """Natural frequencies and modes (:func:`jaxbeam.dynamics.modes.modes`)."""
+        from jaxbeam.dynamics.modes import modes
 
         return modes(self)
 
     def closed_loop(self, g=None, *, n_modes: int = 6, solver: str = "full", retained_modes: int | None = None,
                     static_orders: int | None = None, check: bool = True):
-        """Closed-loop eigenvalues, damped frequencies and damping (:func:`jaxbeam.closed_loop.closed_loop`);
+        """Closed-loop eigenvalues, damped frequencies and damping (:func:`jaxbeam.control.closed_loop.closed_loop`);
         ``solver="reduced"`` for the reduced model."""
-        from .closed_loop import closed_loop
+        from jaxbeam.control.closed_loop import closed_loop
 
         return closed_loop(self, g, n_modes=n_modes, solver=solver, retained_modes=retained_modes,
                            static_orders=static_orders, check=check)
 
     def lqr(self, weights=None, *, n_modes: int = 6, structure=None):
-        """Optimal LQR boundary-moment control (:func:`jaxbeam.lqr.lqr`)."""
-        from .lqr import lqr
+        """Optimal LQR boundary-moment control (:func:`jaxbeam.control.lqr.lqr`)."""
+        from jaxbeam.control.lqr import lqr
 
         return lqr(self, weights, n_modes=n_modes, structure=structure)
 
     def impulse_response(self, t, *, law: str = "none", g=None, weights=None, direction: str = "flap"):
-        """Tip impulse response (:func:`jaxbeam.response.impulse_response`)."""
-        from .response import impulse_response
+        """Tip impulse response (:func:`jaxbeam.control.response.impulse_response`)."""
+        from jaxbeam.control.response import impulse_response
 
         return impulse_response(self, t, law=law, g=g, weights=weights, direction=direction)
 
     def static_response(self, load):
-        """Static tip-load response and tip flexibility (:func:`jaxbeam.static.static_response`)."""
-        from .static import static_response
+        """Static tip-load response and tip flexibility (:func:`jaxbeam.dynamics.static.static_response`)."""
+        from jaxbeam.dynamics.static import static_response
 
         return static_response(self, load)
 
 
 def _has_rotations(model: str) -> bool:
-    from .galerkin import TX, TY
+    from jaxbeam.structure.galerkin import TX, TY
 
     spec = get_model(model)
     present = {e[0] for e in spec.velocities}
@@ -163,11 +163,11 @@ def assemble_structure(
     """Assemble the :class:`Structure` of a design.
 
     Args:
-        design: a :class:`~jaxbeam.design.Design` (its ``[piezo]`` layout and ``[analysis]`` discretisation are
-            used) or a :class:`~jaxbeam.beam.Beam` (then ``layout`` gives the piezo layers, if any).
+        design: a :class:`~jaxbeam.design.file.Design` (its ``[piezo]`` layout and ``[analysis]`` discretisation are
+            used) or a :class:`~jaxbeam.structure.beam.Beam` (then ``layout`` gives the piezo layers, if any).
         layout: piezo layers of a bare beam (``None``: none). Not allowed with a Design (it carries its own).
         discretisation: model, n_terms, n_gauss; default the design's ``[analysis]``, else
-            :class:`~jaxbeam.discretisation.Discretisation` () (shearable, 10 terms, 2 Gauss points).
+            :class:`~jaxbeam.structure.discretisation.Discretisation` () (shearable, 10 terms, 2 Gauss points).
         check: validate the concrete design first (skip inside your own jit/vmap/grad, where values are
             tracers and the checks do nothing anyway).
         piezo: with a Design, include its piezo layers (``False``: the bare host structure).

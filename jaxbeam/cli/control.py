@@ -1,0 +1,221 @@
+"""The control subcommands of the ``jaxbeam`` command line: ``closed-loop``, ``gain-sweep``, ``response``.
+
+No numerics here: every number comes from :mod:`jaxbeam.control.closed_loop`, :mod:`jaxbeam.control.lqr` and
+:mod:`jaxbeam.control.response`. A design is a DESIGN.toml (with its ``[piezo]`` and optional ``[control]``
+tables, :mod:`jaxbeam.design.control_tables`) or ``--example diamond-wing|box-beam`` with the documented default
+layout (:data:`jaxbeam.structure.piezo.DEFAULT_LAYOUTS`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+
+import numpy as np
+
+
+def _add_design_args(p: argparse.ArgumentParser, *, many_angles: bool = False) -> None:
+    p.add_argument("design", nargs="?", help="DESIGN.toml with a [piezo] table")
+    p.add_argument("--example", choices=["diamond-wing", "box-beam"], help="a built-in example beam")
+    if many_angles:
+        p.add_argument("--ply-angles", type=float, nargs="+", help="ply angles, deg (examples only)")
+    else:
+        p.add_argument("--ply-angle", type=float, help="ply angle, deg (examples only; default 0)")
+    p.add_argument("--n-terms", type=int, default=None,
+                   help="Galerkin terms per field (default the design's [analysis], else [control], else 10)")
+    p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"],
+                   help="Galerkin model (default the design's [analysis] model, else shearable)")
+    p.add_argument("--kp", type=float, default=None, help="proportional gain K_p (dimensionless)")
+    p.add_argument("--kv", type=float, default=None, help="velocity gain K_v (s)")
+
+
+def _load(args, angle: float | None):
+    """(label, beam, layout, settings, model) of the requested design; the discretisation comes from the
+    command line, else the design's ``[analysis]``, else ``[control] n_terms``."""
+    from jaxbeam.control.closed_loop import gains
+    from jaxbeam.control.lqr import lqr_weights
+    from jaxbeam.design.control_tables import ControlSettings
+    from jaxbeam.design.file import example_design, load_design
+    from jaxbeam.structure.piezo import default_layout
+
+    if (args.design is None) == (args.example is None):
+        raise ValueError("give either a DESIGN.toml file or --example NAME (not both)")
+    if args.example is not None:
+        d = example_design(args.example, 0.0 if angle is None else angle)
+        layout = d.piezo if d.piezo is not None else default_layout(args.example)
+        label = f"{args.example} θ={0.0 if angle is None else angle:g}°"
+    else:
+        if angle is not None:
+            raise ValueError(f"--ply-angle(s) {angle!r} apply to --example designs; set angles_deg in {args.design}")
+        d = load_design(args.design)
+        if d.piezo is None:
+            raise ValueError(f"{args.design} has no [piezo] table: closed-loop commands need piezo layers")
+        layout = d.piezo
+        label = str(args.design)
+    st = d.control if d.control is not None else ControlSettings(gains=gains(), lqr=lqr_weights())
+    kp = st.gains.kp if args.kp is None else args.kp
+    kv = st.gains.kv if args.kv is None else args.kv
+    an = d.analysis
+    n_terms = args.n_terms or (an.n_terms if an is not None else st.n_terms)
+    model = args.model or (an.model if an is not None else "shearable")
+    from jaxbeam.structure.discretisation import warn_dropped
+
+    warn_dropped(d.beam, model, label)
+    st = ControlSettings(gains=gains(kp, kv), lqr=st.lqr, n_terms=n_terms, n_modes=st.n_modes)
+    return label, d.beam, layout, st, model
+
+
+def _cmd_closed_loop(args) -> int:
+    from jaxbeam.control.closed_loop import adaptive_system, closed_loop, mode_labels
+
+    label, beam, layout, st, model = _load(args, args.ply_angle)
+    r = closed_loop(beam, layout, st.gains, n_terms=st.n_terms, n_modes=st.n_modes, model=model)
+    sys = adaptive_system(beam, layout, n_terms=st.n_terms, model=model)
+    labels = mode_labels(sys, st.gains, st.n_modes, model=model)
+    osc = np.asarray(r.oscillatory)
+    lam = np.asarray(r.eigenvalues)
+    out = {
+        "design": label,
+        "model": model,
+        "n_terms": st.n_terms,
+        "kp": np.asarray(st.gains.kp).tolist(),
+        "kv_s": np.asarray(st.gains.kv).tolist(),
+        "c11": float(r.c[0]),
+        "c22": float(r.c[1]),
+        "eigenvalues": [[float(v.real), float(v.imag)] for v in lam[osc]],
+        "damping": [float(x) for x in np.asarray(r.damping)[osc]],
+        "damped_frequencies_rad_s": [float(x) for x in np.asarray(r.damped_frequencies)[osc]],
+        "labels": [lab for lab, o in zip(labels, osc) if o],
+        "stable": bool(r.stable),
+        "max_real_part": float(r.max_real_part),
+        "non_oscillatory_eigenvalues": [[float(v.real), float(v.imag)] for v in lam[~osc]],
+    }
+    conv = None
+    if args.convergence:
+        from jaxbeam.dynamics.convergence import convergence
+        from jaxbeam.structure.discretisation import Discretisation
+
+        conv = convergence(beam, layout, discretisation=Discretisation(model, st.n_terms), gains=st.gains,
+                           n_modes=st.n_modes)
+        out["convergence"] = conv.as_dict()
+    if args.json:
+        from jaxbeam.provenance import provenance
+
+        out["provenance"] = provenance("jaxbeam closed-loop", model=model, n_terms=st.n_terms)
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"{label}: C11 = {out['c11']:.6g} N m/rad, C22 = {out['c22']:.6g} N m/rad, "
+          f"K_p = {out['kp']}, K_v = {out['kv_s']} s, {'stable' if out['stable'] else 'UNSTABLE'}")
+    print(f"{'mode':>4} {'label':<10} {'Re λ (1/s)':>14} {'ω_d (rad/s)':>14} {'ξ':>10}")
+    for i, ((re, im), xi, lab) in enumerate(zip(out["eigenvalues"], out["damping"], out["labels"]), 1):
+        print(f"{i:>4} {lab:<10} {re:14.6g} {im:14.6g} {xi:10.5f}")
+    for re, _ in out["non_oscillatory_eigenvalues"]:
+        print(f"   - real       {re:14.6g} {'':>14} {'':>10}")
+    if conv is not None:
+        print(f"convergence, n_terms {st.n_terms} -> {st.n_terms + 2}: damping change (absolute) "
+              + ", ".join(f"{c:.1e}" for c in conv.damping_change) + "; frequency change (relative) "
+              + ", ".join(f"{c:.1e}" for c in conv.damped_frequency_change)
+              + ("  (converged to 1e-5)" if conv.converged else "  (NOT converged to 1e-5: raise --n-terms)"))
+    return 0
+
+
+def _cmd_gain_sweep(args) -> int:
+    from jaxbeam.control.closed_loop import adaptive_system, gain_sweep
+    from jaxbeam.plotting import gain_sweep_figure
+
+    lo, hi = args.range
+    if args.gain == "kv" and lo < 0:
+        raise ValueError(f"--range {lo!r} {hi!r}: K_v must be >= 0 s")
+    if not hi > lo:
+        raise ValueError(f"--range {lo!r} {hi!r}: HI must exceed LO")
+    if args.points < 2:
+        raise ValueError(f"--points={args.points} must be >= 2")
+    if args.gain == "kv" and lo > 0:
+        values = np.geomspace(lo, hi, args.points)
+    else:
+        values = np.linspace(lo, hi, args.points)
+    angles = args.ply_angles if args.ply_angles else [None]
+    sweeps, rows = {}, []
+    for a in angles:
+        label, beam, layout, st, model = _load(args, a)
+        sys = adaptive_system(beam, layout, n_terms=st.n_terms, model=model)
+        s = gain_sweep(sys, args.gain, values, base=st.gains, n_track=args.modes)
+        sweeps[0.0 if a is None else a] = s
+        for k, gval in enumerate(s.gains):
+            for r in range(s.eigenvalues.shape[1]):
+                rows.append([0.0 if a is None else a, gval, r + 1, s.damped_frequencies[k, r], s.damping[k, r]])
+    gain_sweep_figure(sweeps, args.out, title=f"{label.split(' ')[0]}: {args.gain} sweep", n_modes=args.modes)
+    if args.csv:
+        with open(args.csv, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["ply_angle_deg", args.gain, "mode", "damped_frequency_rad_s", "damping"])
+            w.writerows(rows)
+    print(f"wrote {args.out}" + (f" and {args.csv}" if args.csv else ""))
+    return 0
+
+
+def _cmd_response(args) -> int:
+    from jaxbeam.control.closed_loop import gains
+    from jaxbeam.control.response import impulse_response
+    from jaxbeam.plotting import response_figure
+
+    label, beam, layout, st, model = _load(args, args.ply_angle)
+    if not args.t_end > 0:
+        raise ValueError(f"--t-end={args.t_end!r} s must be positive")
+    if args.points < 2:
+        raise ValueError(f"--points={args.points} must be >= 2")
+    t = np.linspace(0.0, args.t_end, args.points)
+    laws = args.law
+    hist, cols = {}, {"t_s": t}
+    for law in laws:
+        g = st.gains
+        if law == "proportional" and not np.any(np.asarray(g.kp)):
+            raise ValueError("--law proportional needs a non-zero --kp (or kp in [control])")
+        if law == "velocity" and not np.any(np.asarray(g.kv)):
+            raise ValueError("--law velocity needs a non-zero --kv (or kv in [control])")
+        r = impulse_response(beam, layout, t, law=law, g=g if law != "none" else gains(),
+                             weights=st.lqr, direction=args.direction, n_terms=st.n_terms, model=model)
+        hist[law] = (np.asarray(r.tip_deflection), np.asarray(r.tip_rotation))
+        cols[f"{law}_deflection_m"] = hist[law][0]
+        cols[f"{law}_rotation_rad"] = hist[law][1]
+    response_figure(t, hist, args.out, title=f"{label}: unit {args.direction} impulse at the tip")
+    if args.csv:
+        with open(args.csv, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(list(cols))
+            w.writerows(np.stack(list(cols.values()), axis=1).tolist())
+    print(f"wrote {args.out}" + (f" and {args.csv}" if args.csv else ""))
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``closed-loop``, ``gain-sweep`` and ``response`` to an argparse subparsers object."""
+    p = subparsers.add_parser("closed-loop", help="closed-loop eigenvalues, damped frequencies, damping factors")
+    _add_design_args(p)
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--convergence", action="store_true", help="also report the change from n_terms to n_terms + 2")
+    p.set_defaults(func=_cmd_closed_loop)
+
+    p = subparsers.add_parser("gain-sweep", help="tracked frequencies and damping against K_p or K_v (Figs 4.6-4.11)")
+    _add_design_args(p, many_angles=True)
+    p.add_argument("--gain", choices=["kp", "kv"], required=True)
+    p.add_argument("--range", type=float, nargs=2, metavar=("LO", "HI"), required=True)
+    p.add_argument("--points", type=int, default=60, help="number of gains (default 60; K_v log-spaced if LO > 0)")
+    p.add_argument("--modes", type=int, default=2, help="tracked modes (default 2)")
+    p.add_argument("--out", required=True, help="figure file (PNG)")
+    p.add_argument("--csv", help="also write the numbers to this CSV file")
+    p.set_defaults(func=_cmd_gain_sweep)
+
+    p = subparsers.add_parser("response", help="tip impulse response under control laws (Figs 4.12-4.15)")
+    _add_design_args(p)
+    p.add_argument("--law", nargs="+", choices=["none", "proportional", "velocity", "lqr"], default=["none"])
+    p.add_argument("--direction", choices=["flap", "chord"], default="flap", help="impulse direction")
+    p.add_argument("--t-end", type=float, default=0.2, help="end time, s (default 0.2)")
+    p.add_argument("--points", type=int, default=1001, help="time samples (default 1001)")
+    p.add_argument("--out", required=True, help="figure file (PNG)")
+    p.add_argument("--csv", help="also write the histories to this CSV file")
+    p.set_defaults(func=_cmd_response)
+
+
+__all__ = ["register"]

@@ -1,0 +1,519 @@
+r"""Closed-loop boundary-moment control: state matrix, complex eigenvalues, damping, mode tracking.
+
+The adaptive beam (host + piezo plies, :mod:`jaxbeam.structure.piezo`) under proportional and velocity feedback obeys
+(eq 4.35, per channel gains; docs/theory.md §5)
+
+.. math::
+
+    M\ddot q + F\,\mathrm{diag}(K_v C)\,F^T \dot q + \big(K + F\,\mathrm{diag}(K_p C)\,F^T\big) q = 0,
+
+C = (C11, C22) in N m/rad, K_p dimensionless (V/V), K_v in s, F = [N_θx(L), N_θy(L)]. With the state
+x = (q, q̇) this is ẋ = A x with A of eq 4.38; its eigenvalues λ = η ± iω_d (eq 4.44) give the damped
+frequencies ω_d (rad/s) and damping factors ξ = −η/|λ| (eq 4.45).
+
+**Numerics.** The eigenvalues are computed from an equivalent, well-scaled state matrix: with the open-loop
+modes K Φ = M Φ Ω², ΦᵀMΦ = I (:func:`~jaxbeam.linalg.generalized_eigh`, Cholesky of K) and the state
+z = (Ω η, η̇), q = Φ η,
+
+.. math::
+
+    A_z = \begin{bmatrix} 0 & \Omega \\ -\Omega - P\,\Omega^{-1} & -D \end{bmatrix},\quad
+    P = \Phi^T F\,\mathrm{diag}(K_p C)\,F^T\Phi,\quad D = \Phi^T F\,\mathrm{diag}(K_v C)\,F^T\Phi,
+
+similar to A (every entry scales with ω, where A's span ω² … 1). The open-loop K is positive definite for
+any gain, so negative K_p past divergence yields a real positive eigenvalue (reported as unstable), never
+NaN. Eigenvalues of A_z are invariant under rotations of Φ inside a degenerate cluster (the diamond's
+double frequencies), so the cluster-safe derivative rule of :func:`~jaxbeam.linalg.eigh_safe` gives their
+exact derivatives.
+
+JAX cannot differentiate ``jnp.linalg.eig``; ``jnp.linalg.eigvals`` is differentiable (docs/theory.md §8) and
+returns LAPACK order, so modes are selected by a key: oscillatory eigenvalues (im > 0) sorted by their
+natural frequency |λ|, then any real (overdamped or divergent) eigenvalues by |λ|. (Not by the damped
+frequency Im λ: a high mode driven close to critical damping by the tip damper, e.g. λ ≈ −7e4 + 1.2e3 i on
+a short stiff diamond, has a small Im λ and would be ranked among the fundamental modes.) A single eigenvalue of a
+degenerate pair is not differentiable: use symmetric functions of the pair (sum) in objectives there.
+
+Mode tracking along a gain sweep (:func:`gain_sweep`) matches eigenvectors of consecutive gains by their
+overlap (Hungarian assignment), since sorting by |λ| or ω_d mislabels crossing branches.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxbeam._pytree import pytree_dataclass
+from jaxbeam._validation import require_finite, require_int_at_least, require_nonnegative
+from jaxbeam.dynamics.modes import _field_group_masks, share_out_labels
+from jaxbeam.linalg import cluster_ids, generalized_eigh
+from jaxbeam.structure.assembled import Structure, structure_of
+from jaxbeam.structure.beam import Beam, check_beam
+from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation
+from jaxbeam.structure.galerkin import get_model
+from jaxbeam.structure.piezo import (
+    CHANNELS,
+    PiezoLayout,
+    adaptive_beam,
+    check_layout,
+    tip_rotation_vectors,
+)
+
+# --- gains ---------------------------------------------------------------------------------------------
+
+
+@pytree_dataclass
+class Gains:
+    """Feedback gains per channel (flap, chord), shape (2,).
+
+    Attributes:
+        kp: proportional gains K_p, dimensionless (V/V) (eqs 4.27–4.29).
+        kv: velocity gains K_v, s (eqs 4.30–4.32); must be ≥ 0.
+    """
+
+    kp: jax.Array
+    kv: jax.Array
+
+
+def _per_channel(name: str, value) -> jax.Array:
+    v = jnp.asarray(value, jnp.float64)
+    if v.ndim == 0:
+        v = jnp.broadcast_to(v, (len(CHANNELS),))
+    if v.shape != (len(CHANNELS),):
+        raise ValueError(f"{name} must be one value or one per channel {list(CHANNELS)}, got shape {v.shape}")
+    return v
+
+
+def gains(kp=0.0, kv=0.0) -> Gains:
+    """Build and validate :class:`Gains`; scalars apply to both channels. K_v < 0 is rejected (it is
+    negative damping); any finite K_p is accepted (negative K_p softens and can diverge)."""
+    require_finite("kp", kp)
+    require_nonnegative("kv", kv, "s")
+    kp, kv = _per_channel("kp", kp), _per_channel("kv", kv)
+    return Gains(kp, kv)
+
+
+def check_gains(g: Gains) -> None:
+    require_finite("kp", g.kp)
+    require_nonnegative("kv", g.kv, "s")
+
+
+# --- the adaptive system -------------------------------------------------------------------------------
+
+
+#: the assembled adaptive beam is the hub :class:`~jaxbeam.structure.assembled.Structure` (kept under its old name)
+AdaptiveSystem = Structure
+
+
+def adaptive_system(
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2
+) -> Structure:
+    """M, K of the beam with its piezo plies, F and C11, C22 (jit-able; validate first with
+    :func:`check_design`). Prefer :func:`jaxbeam.assemble_structure`, which validates and compiles."""
+    return structure_of(beam, layout, Discretisation(model, n_terms, n_gauss))
+
+
+def check_design(beam: Beam, layout: PiezoLayout, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable") -> None:
+    """All checks on a concrete design before tracing: the beam, the layout against it, the model."""
+    require_int_at_least("n_terms", n_terms, 1)
+    get_model(model)
+    check_beam(beam)
+    check_layout(layout, beam)
+    check_beam(adaptive_beam(beam, layout))
+    tip_rotation_vectors(model, 1, 1.0)
+
+
+# --- eigenvalues ---------------------------------------------------------------------------------------
+
+
+def balanced_state_matrix(Om: jax.Array, B: jax.Array, c: jax.Array, g: Gains) -> jax.Array:
+    """The balanced closed-loop state matrix of a modal system, z = (Ω η, η̇), 2n×2n:
+
+    A = [[0, Ω], [−Ω − P Ω⁻¹, −D]],  P = B diag(K_p C) Bᵀ,  D = B diag(K_v C) Bᵀ,
+
+    with Ω (n,) the modal frequencies (rad/s), B (n, 2) the modal tip rotations and C = (C11, C22).
+    """
+    P = (B * (g.kp * c)[None, :]) @ B.T
+    D = (B * (g.kv * c)[None, :]) @ B.T
+    n = Om.shape[0]
+    top = jnp.concatenate([jnp.zeros((n, n)), jnp.diag(Om)], axis=1)
+    bot = jnp.concatenate([-jnp.diag(Om) - P / Om[None, :], -D], axis=1)
+    return jnp.concatenate([top, bot], axis=0)
+
+
+def _modal(sys: AdaptiveSystem) -> tuple[jax.Array, jax.Array]:
+    """Natural frequencies Ω (rad/s, ascending) and modal tip rotations ΦᵀF of the adaptive beam."""
+    lam, Phi = generalized_eigh(sys.K, sys.M)
+    return jnp.sqrt(lam), Phi.T @ sys.F
+
+
+def modal_state_matrix(sys: AdaptiveSystem, g: Gains) -> jax.Array:
+    """The balanced closed-loop state matrix A_z (2N×2N), similar to eq 4.38's A
+    (:func:`balanced_state_matrix` of all N modes)."""
+    return balanced_state_matrix(*_modal(sys), sys.c, g)
+
+
+def physical_state_matrix(sys: AdaptiveSystem, g: Gains) -> jax.Array:
+    """Eq 4.38 as printed, x = (q, q̇): A = [[0, I], [−M⁻¹K̂, −M⁻¹K_v K_C]] (for checks and integration)."""
+    N = sys.M.shape[0]
+    Kh = sys.K + (sys.F * (g.kp * sys.c)[None, :]) @ sys.F.T
+    Dm = (sys.F * (g.kv * sys.c)[None, :]) @ sys.F.T
+    Minv = jnp.linalg.inv(sys.M)
+    return jnp.block([[jnp.zeros((N, N)), jnp.eye(N)], [-Minv @ Kh, -Minv @ Dm]])
+
+
+def select_indices(lam: jax.Array, n_modes: int, cutoff=None) -> jax.Array:
+    """Positions of the first ``n_modes`` modes of an eigenvalue set (any order): oscillatory eigenvalues
+    (im > 0) by ascending natural frequency |λ|, then real ones by ascending |λ|, conjugates last.
+
+    ``cutoff`` (rad/s, optional): eigenvalues with |λ| ≥ cutoff rank after all others (a reduced model
+    resolves only the closed-loop modes below its truncation frequency; see :mod:`jaxbeam.control.reduced`).
+    """
+    im = jnp.imag(lam)
+    osc = im > 0
+    real = im == 0
+    group = jnp.where(osc, 0, jnp.where(real, 1, 2))  # conjugates (im < 0) last
+    if cutoff is not None:
+        group = jnp.where(jnp.abs(lam) < cutoff, group, 3)
+    secondary = jnp.where(group < 2, jnp.abs(lam), 0.0)
+    return jnp.lexsort((secondary, group))[:n_modes]
+
+
+def select_modes(lam: jax.Array, n_modes: int, cutoff=None) -> tuple[jax.Array, jax.Array]:
+    """The first ``n_modes`` modes of an eigenvalue set in :func:`select_indices` order. Returns
+    (λ (n_modes,), oscillatory mask).
+
+    Selection is by a key, never by LAPACK position; gradients flow through the gathered values.
+    """
+    idx = select_indices(lam, n_modes, cutoff)
+    return lam[idx], jnp.imag(lam)[idx] > 0
+
+
+def _safe_abs(lam):
+    r2 = jnp.real(lam) ** 2 + jnp.imag(lam) ** 2
+    ok = r2 > 0
+    return jnp.where(ok, jnp.sqrt(jnp.where(ok, r2, 1.0)), 0.0)
+
+
+def damping_factor(lam: jax.Array) -> jax.Array:
+    """ξ = −η/|λ| (eq 4.45); 0 at λ = 0, +1 for a negative real λ, −1 for a positive real (divergent) λ."""
+    a = _safe_abs(lam)
+    return jnp.where(a > 0, -jnp.real(lam) / jnp.where(a > 0, a, 1.0), 0.0)
+
+
+@pytree_dataclass
+class ClosedLoop:
+    """Result of :func:`closed_loop`.
+
+    Attributes:
+        eigenvalues: the first ``n_modes`` modal eigenvalues λ = η + iω_d (complex, rad/s), oscillatory
+            ones (ω_d > 0) by ascending natural frequency |λ| first (see :func:`select_modes`).
+        oscillatory: mask, True where ω_d > 0.
+        damping: damping factors ξ = −η/|λ| (eq 4.45), dimensionless.
+        damped_frequencies: ω_d = Im λ, rad/s.
+        all_eigenvalues: all 2N eigenvalues, LAPACK order.
+        max_real_part: max Re λ over all eigenvalues, 1/s; > 0 means unstable (e.g. divergence).
+        c: (C11, C22), N m/rad.
+        open_loop_frequencies: natural frequencies of the adaptive beam at zero gain, rad/s, ascending.
+    """
+
+    eigenvalues: jax.Array
+    oscillatory: jax.Array
+    damping: jax.Array
+    damped_frequencies: jax.Array
+    all_eigenvalues: jax.Array
+    max_real_part: jax.Array
+    c: jax.Array
+    open_loop_frequencies: jax.Array
+
+    @property
+    def stable(self) -> jax.Array:
+        """True unless some eigenvalue has a positive real part (beyond round-off)."""
+        scale = jnp.max(_safe_abs(self.all_eigenvalues))
+        return self.max_real_part <= 1e-9 * scale
+
+
+def eigen_summary(A: jax.Array, n_modes: int, cutoff=None) -> dict[str, jax.Array]:
+    """Eigenvalues of a closed-loop state matrix and the first ``n_modes`` selected by key
+    (:func:`select_modes`, with its optional ``cutoff``), their damping factors (eq 4.45), damped
+    frequencies and the max real part."""
+    lam_all = jnp.linalg.eigvals(A)
+    lam, osc = select_modes(lam_all, n_modes, cutoff)
+    return dict(
+        eigenvalues=lam, oscillatory=osc, damping=damping_factor(lam), damped_frequencies=jnp.imag(lam),
+        all_eigenvalues=lam_all, max_real_part=jnp.max(jnp.real(lam_all)),
+    )
+
+
+def closed_loop_of_system(sys: AdaptiveSystem, g: Gains, n_modes: int = 6) -> ClosedLoop:
+    """Closed-loop eigen-analysis of an assembled :class:`AdaptiveSystem` (jit/vmap/grad-able)."""
+    Om, B = _modal(sys)  # one eigensolve for the state matrix and the open-loop frequencies
+    A = balanced_state_matrix(Om, B, sys.c, g)
+    return ClosedLoop(**eigen_summary(A, n_modes), c=sys.c, open_loop_frequencies=Om)
+
+
+_closed_loop_of_structure = jax.jit(closed_loop_of_system, static_argnames=("n_modes",))
+
+
+@partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_gauss"))
+def _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss):
+    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
+    return closed_loop_of_system(sys, g, n_modes)
+
+
+def closed_loop(
+    beam,
+    layout=None,
+    g: Gains | None = None,
+    *,
+    n_terms: int = DEFAULT_N_TERMS,
+    n_modes: int = 6,
+    model: str = "shearable",
+    n_gauss: int = 2,
+    check: bool = True,
+    solver: str = "full",
+    retained_modes: int | None = None,
+    static_orders: int | None = None,
+) -> ClosedLoop:
+    """Closed-loop eigenvalues, damped frequencies and damping factors of an adaptive beam.
+
+    Two call forms: ``closed_loop(structure, g, …)`` on an assembled :class:`~jaxbeam.structure.assembled.Structure`
+    (its discretisation is used), or ``closed_loop(beam, layout, g, …)`` on a host beam and its layout.
+
+    Args:
+        beam: the assembled structure, or the host beam (:class:`~jaxbeam.structure.beam.Beam`), without piezo plies.
+        layout: the piezo layers (:class:`~jaxbeam.structure.piezo.PiezoLayout`) of a host beam.
+        g: :class:`Gains` (K_p dimensionless, K_v in s, per channel); default zero.
+        n_terms, model, n_gauss: Galerkin options (static; host-beam form only).
+        n_modes: number of modes returned (static), ≤ 2N.
+        check: validate concrete inputs first (skip inside your own jit/grad).
+        solver: ``"full"`` (the 2N-state reference) or ``"reduced"`` (the lowest ``retained_modes`` undamped
+            modes plus ``static_orders`` orders of static correction, :mod:`jaxbeam.control.reduced`; ~1e-8 of the
+            full damping at several times the speed).
+
+    Returns:
+        :class:`ClosedLoop`. At zero gain its damped frequencies equal the free-vibration frequencies of
+        :func:`~jaxbeam.dynamics.modes.modes` on the adaptive beam.
+    """
+    if solver not in ("full", "reduced"):
+        raise ValueError(f"solver={solver!r} must be 'full' or 'reduced'")
+    require_int_at_least("n_modes", n_modes, 1)
+    if isinstance(beam, Structure):
+        if isinstance(layout, Gains) and g is None:
+            layout, g = None, layout
+        if layout is not None:
+            raise ValueError("closed_loop(structure, g): the structure already holds its piezo layers")
+        g = gains() if g is None else g
+        if check:
+            check_gains(g)
+            present = np.asarray(beam.coefficients.present) if not isinstance(beam.coefficients.present, jax.core.Tracer) else None
+            if present is not None and not np.any(present):
+                raise ValueError("the structure has no piezo layers: assemble it from a design with [piezo]")
+        if solver == "full":
+            return _closed_loop_of_structure(beam, g, n_modes)
+        from jaxbeam.control.reduced import DEFAULT_N_MODES, DEFAULT_N_STATIC, _check_sizes, _reduced_of_structure
+
+        m = DEFAULT_N_MODES if retained_modes is None else retained_modes
+        p = DEFAULT_N_STATIC if static_orders is None else static_orders
+        _check_sizes(beam.M.shape[0], m, n_modes, p)
+        return _reduced_of_structure(beam, g, m, n_modes, p)
+    if g is None:
+        g = gains()
+    if solver == "reduced":
+        from jaxbeam.control.reduced import DEFAULT_N_MODES, DEFAULT_N_STATIC, reduced_closed_loop
+
+        return reduced_closed_loop(
+            beam, layout, g, n_terms=n_terms, n_modes=DEFAULT_N_MODES if retained_modes is None else retained_modes,
+            n_keep=n_modes, n_static=DEFAULT_N_STATIC if static_orders is None else static_orders, model=model,
+            n_gauss=n_gauss, check=check,
+        )
+    if check:
+        check_design(beam, layout, n_terms, model)
+        check_gains(g)
+    return _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss)
+
+
+def mode_labels(sys: AdaptiveSystem, g: Gains, n_modes: int, model: str = "shearable") -> list[str]:
+    """A label per selected closed-loop mode (:func:`select_modes` order): the field group (flapwise,
+    chordwise, …) holding most of its energy, from the closed-loop eigenvector's open-loop modal content
+    and the open-loop modes' kinetic-energy shares. Degenerate pairs are shared out as in
+    :meth:`~jaxbeam.dynamics.modes.Modes.labels` (one flapwise, one chordwise for the diamond). Numpy."""
+    spec = get_model(model)
+    N = sys.M.shape[0]
+    n_terms = N // len(spec.fields)
+    lam, Phi = (np.asarray(v) for v in generalized_eigh(sys.K, sys.M))
+    masks = _field_group_masks(model, n_terms)
+    open_shares = np.einsum("gi,ir,ir->rg", masks, Phi, np.asarray(sys.M) @ Phi)
+    w, V = np.linalg.eig(np.asarray(modal_state_matrix(sys, g)))
+    order = np.asarray(select_indices(jnp.asarray(w), n_modes))
+    weights = np.abs(V[:N, order]) ** 2 + np.abs(V[N:, order]) ** 2
+    shares = (weights / weights.sum(axis=0)).T @ open_shares  # (n_modes, groups)
+    return share_out_labels(cluster_ids(np.abs(w[order]), 1e-8), shares, spec.groups)
+
+
+# --- reference problems: K_p → ∞ and divergence --------------------------------------------------------
+
+
+def _channel_columns(sys: AdaptiveSystem, channels) -> np.ndarray:
+    if channels is None:
+        present = np.asarray(sys.coefficients.present) > 0
+        return np.flatnonzero(present)
+    bad = [c for c in channels if c not in CHANNELS]
+    if bad:
+        raise ValueError(f"unknown channel(s) {bad}; choose from {list(CHANNELS)}")
+    return np.array([CHANNELS.index(c) for c in channels])
+
+
+def clamped_tip_rotation_frequencies(sys: AdaptiveSystem, channels=None) -> np.ndarray:
+    """Frequencies z_r (rad/s, ascending) of the beam with the tip rotations of ``channels`` held at zero.
+
+    Solved directly as its own constrained eigenproblem: q = Z y with Z an orthonormal basis of the null
+    space of the constraint rows F_cᵀ, then Zᵀ K Z y = z² Zᵀ M Z y (numpy, float64). This is the K_p → ∞
+    limit of proportional feedback and the K_v → ∞ limit of velocity feedback (docs/theory.md §5).
+    """
+    cols = _channel_columns(sys, channels)
+    F = np.asarray(sys.F)[:, cols]
+    U, s, _ = np.linalg.svd(F, full_matrices=True)
+    Z = U[:, len(cols) :]
+    import scipy.linalg as sl
+
+    w = sl.eigh(Z.T @ np.asarray(sys.K) @ Z, Z.T @ np.asarray(sys.M) @ Z, eigvals_only=True)
+    return np.sqrt(w)
+
+
+def tip_flexibility(sys: AdaptiveSystem) -> jax.Array:
+    """Fᵀ K⁻¹ F (2×2), rad/(N m): the tip rotations under unit tip moments."""
+    return sys.F.T @ jnp.linalg.solve(sys.K, sys.F)
+
+
+def divergence_gain(sys: AdaptiveSystem, channels=None) -> float:
+    """The negative proportional gain (applied to ``channels``) at which K + K_p K_C becomes singular.
+
+    For one channel, K_p C11 = −1/(F_xᵀ K⁻¹ F_x) (Sherman–Morrison); for two, the K_p where
+    det(I + K_p C Fᵀ K⁻¹ F) first vanishes: −1/λ_max(C^{1/2} Fᵀ K⁻¹ F C^{1/2}).
+    """
+    cols = _channel_columns(sys, channels)
+    G = np.asarray(tip_flexibility(sys))[np.ix_(cols, cols)]
+    c = np.asarray(sys.c)[cols]
+    if np.any(c <= 0):
+        raise ValueError(f"channels {[CHANNELS[i] for i in cols]} need positive C (got {c.tolist()} N m/rad)")
+    r = np.sqrt(c)
+    return float(-1.0 / np.max(np.linalg.eigvalsh(r[:, None] * G * r[None, :])))
+
+
+# --- gain sweeps with mode tracking --------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepResult:
+    """Tracked modes along a gain sweep (numpy).
+
+    Attributes:
+        gain_name: ``"kp"`` or ``"kv"``.
+        gains: the swept values (K_p dimensionless, K_v s), shape (G,).
+        eigenvalues: tracked eigenvalues, complex (G, n_track): column r follows the mode that is the r-th
+            oscillatory mode at the first gain, by eigenvector continuity.
+        damping: ξ (G, n_track); damped_frequencies: Im λ, rad/s (G, n_track).
+        sorted_frequencies: for comparison, the r-th lowest ω_d at each gain (no tracking), (G, n_track).
+    """
+
+    gain_name: str
+    gains: np.ndarray
+    eigenvalues: np.ndarray
+    damping: np.ndarray
+    damped_frequencies: np.ndarray
+    sorted_frequencies: np.ndarray
+
+
+@partial(jax.jit, static_argnames=("which",))
+def _sweep_matrices(sys: AdaptiveSystem, base: Gains, values: jax.Array, which: str):
+    def one(v):
+        g = base.replace(**{which: jnp.where(sys.coefficients.present > 0, v, 0.0)})
+        return modal_state_matrix(sys, g)
+
+    return jax.vmap(one)(values)
+
+
+def track_modes(As: np.ndarray, n_track: int) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues of a sequence of state matrices, tracked by eigenvector continuity.
+
+    At each step the eigenvectors are matched to the previous step's by :func:`jaxbeam.dynamics.tracking.match_modes`
+    (Hungarian assignment on 1 − |cos| plus a small eigenvalue-distance term). Returns (G, n_track)
+    complex: the modes that are the n_track lowest oscillatory ones at step 0; and, untracked, the
+    n_track lowest damped frequencies at each step (NaN where fewer modes oscillate).
+    """
+    from jaxbeam.dynamics.tracking import match_modes
+
+    G = As.shape[0]
+    lam0, V0 = np.linalg.eig(As[0])
+    osc = np.flatnonzero(lam0.imag > 0)
+    start = osc[np.argsort(np.abs(lam0[osc]))][:n_track]  # by natural frequency, as select_modes
+    lam_prev, V_prev = lam0, V0 / np.linalg.norm(V0, axis=0)
+    follow = start.copy()  # index into the previous step's eigen-list of each tracked mode
+    out = np.empty((G, len(start)), complex)
+    out[0] = lam0[start]
+    sorted_w = np.full((G, len(start)), np.nan)
+
+    def lowest(lam):
+        w = np.sort(lam.imag[lam.imag > 0])[: len(start)]
+        return np.pad(w, (0, len(start) - len(w)), constant_values=np.nan)
+
+    sorted_w[0] = lowest(lam0)
+    for k in range(1, G):
+        lam, V = np.linalg.eig(As[k])
+        V = V / np.linalg.norm(V, axis=0)
+        follow = match_modes(V_prev, V, lam_prev, lam, value_weight=1e-3)[follow]
+        out[k] = lam[follow]
+        sorted_w[k] = lowest(lam)
+        lam_prev, V_prev = lam, V
+    return out, sorted_w
+
+
+def gain_sweep(
+    sys: AdaptiveSystem,
+    which: str,
+    values,
+    *,
+    base: Gains | None = None,
+    n_track: int = 4,
+) -> SweepResult:
+    """Sweep K_p or K_v (same value on every present channel) and track the lowest ``n_track`` modes.
+
+    Args:
+        sys: the assembled :class:`AdaptiveSystem`.
+        which: ``"kp"`` or ``"kv"``.
+        values: strictly monotonic gains, shape (G,), tracked in this order; K_v ≥ 0.
+        base: gains held fixed (default zero); the swept one is replaced.
+        n_track: number of modes followed.
+    """
+    if which not in ("kp", "kv"):
+        raise ValueError(f"unknown gain {which!r}; choose 'kp' or 'kv'")
+    vals = np.atleast_1d(np.asarray(values, np.float64))
+    if vals.ndim != 1 or vals.size < 2:
+        raise ValueError(f"a gain sweep needs at least 2 values, got shape {vals.shape}")
+    require_finite(which, vals)
+    if which == "kv":
+        require_nonnegative("kv", vals, "s")
+    d = np.diff(vals)
+    if not (np.all(d > 0) or np.all(d < 0)):
+        raise ValueError(f"sweep values must be strictly monotonic, got {vals.tolist()}")
+    base = gains() if base is None else base
+    check_gains(base)
+    As = np.asarray(_sweep_matrices(sys, base, jnp.asarray(vals), which))
+    lam, sorted_w = track_modes(As, n_track)
+    return SweepResult(
+        gain_name=which, gains=vals, eigenvalues=lam,
+        damping=np.asarray(damping_factor(jnp.asarray(lam))), damped_frequencies=lam.imag,
+        sorted_frequencies=sorted_w,
+    )
+
+
+__all__ = [
+    "Gains", "gains", "check_gains", "AdaptiveSystem", "adaptive_system", "check_design",
+    "balanced_state_matrix", "modal_state_matrix", "physical_state_matrix", "select_indices", "select_modes", "damping_factor", "ClosedLoop",
+    "closed_loop", "closed_loop_of_system", "mode_labels", "clamped_tip_rotation_frequencies", "tip_flexibility",
+    "divergence_gain", "SweepResult", "gain_sweep", "track_modes",
+]
