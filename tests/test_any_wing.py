@@ -258,6 +258,7 @@ def test_sweep_over_a_design_file(tmp_path, wing):
 # --- 8. sensitivity of a design file ----------------------------------------------------------------------
 
 
+@pytest.mark.slow  # long (> 7 s cold): CI runs it with the slow set
 def test_sensitivity_of_damping_matches_finite_differences(capsys, wing_vg):
     rc, out, _ = _run(capsys, "sensitivity", WING, "--json", "--modes", "2", "--n-terms", FEW_TERMS,
                       "--variables", "wall1_ply_angle", "kv_flap")

@@ -40,6 +40,7 @@ n_terms = 4
 """
 
 
+@pytest.mark.slow  # long (> 7 s cold): CI runs it with the slow set
 def test_closed_loop_json(capsys):
     assert main(["closed-loop", "--example", "diamond-wing", "--ply-angle", "30", "--kv", "0.1",
                  "--n-terms", "4", "--json"]) == 0
@@ -53,6 +54,7 @@ def test_closed_loop_json(capsys):
     assert sorted(out["labels"][:2]) == ["chordwise", "flapwise"]
 
 
+@pytest.mark.slow  # long (> 7 s cold): CI runs it with the slow set
 def test_design_file_and_plots(tmp_path, capsys):
     f = tmp_path / "DESIGN.toml"
     f.write_text(DESIGN)

@@ -1,5 +1,6 @@
 """Free vibration results: frequencies, shapes, energy shares and labels (jaxbeam/modes.py)."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -122,9 +123,13 @@ def test_bad_modes_arguments(kwargs, match):
 
 def test_invalid_design_rejected_before_compute():
     b = jaxbeam.box_beam_table_3_1(30.0)
-    bad = b.replace(length=jnp.asarray(-1.0))
+    # the constructors reject a hand-built bad design ...
     with pytest.raises(ValueError, match=r"length=-1\.0 m must be positive"):
-        jaxbeam.modes(bad, n_terms=N)
-    bad = b.replace(walls=b.walls.replace(angles=b.walls.angles.at[2].set(jnp.nan)))
+        b.replace(length=jnp.asarray(-1.0))
     with pytest.raises(ValueError, match=r"ply angles \(rad\)=\[.*nan"):
+        b.replace(walls=b.walls.replace(angles=b.walls.angles.at[2].set(jnp.nan)))
+    # ... and so does the analysis, for one rebuilt by unflattening (which skips constructors, as jit does)
+    leaves, tree = jax.tree.flatten(b)
+    bad = jax.tree.unflatten(tree, [jnp.asarray(-1.0) if x is b.length else x for x in leaves])
+    with pytest.raises(ValueError, match=r"length=-1\.0 m must be positive"):
         jaxbeam.modes(bad, n_terms=N)

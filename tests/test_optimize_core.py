@@ -87,6 +87,7 @@ def test_two_targets_two_variables_feasible():
     assert np.max(np.abs(np.asarray(r.residuals))) <= 1e-4
 
 
+@pytest.mark.slow  # long (> 7 s cold): CI runs it with the slow set
 def test_optax_multistart_agree_and_do_not_recompile():
     prob = placement(600.0)
     r = o.minimize_optax(prob, "lbfgs", n_starts=8, steps=60, seed=1)

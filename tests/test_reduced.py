@@ -107,6 +107,7 @@ def test_heavily_damped_high_mode_is_not_selected_among_the_lowest():
         np.testing.assert_allclose(red.damping, full.damping, rtol=0, atol=1e-6)
 
 
+@pytest.mark.slow  # long (> 7 s cold): CI runs it with the slow set
 def test_cholesky_inverse_and_its_derivative():
     rng = np.random.default_rng(0)
     for n in (3, 16, 17, 40):

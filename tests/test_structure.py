@@ -150,3 +150,23 @@ def test_static_bad_input():
 def test_discretisation_rejects_bad_values(kw, match):
     with pytest.raises(ValueError, match=match):
         Discretisation(**kw)
+
+
+def test_hand_built_objects_are_validated_by_their_constructors():
+    """Checks live in the constructors (concrete values), so a hand-built object cannot skip them; JAX's
+    unflattening (jit, vmap, grad) builds instances without them, where leaves are tracers."""
+    from jaxbeam.control.closed_loop import Gains
+    from jaxbeam.structure.beam import Beam
+    from jaxbeam.structure.piezo import PiezoLayer, get_piezo_material
+
+    b = jaxbeam.diamond_wing(10.0)
+    with pytest.raises(ValueError, match="counter-clockwise"):
+        Beam(points=b.points[::-1], walls=b.walls, length=b.length)
+    with pytest.raises(ValueError, match=r"kv=.* s must be non-negative"):
+        Gains(kp=jnp.zeros(2), kv=jnp.array([0.1, -0.1]))
+    with pytest.raises(ValueError, match="thickness"):
+        PiezoLayer(material=get_piezo_material("PZT-4"), thickness=jnp.asarray(-1e-3), channel="flap")
+    with pytest.raises(ValueError, match="tip load fx"):
+        TipLoad(fx=float("inf"))
+    f = jax.jit(jax.grad(lambda L: jaxbeam.modes(b.replace(length=L), n_terms=3).frequencies[0]))
+    assert np.isfinite(float(f(2.0)))

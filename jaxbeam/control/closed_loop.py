@@ -77,6 +77,9 @@ class Gains:
     kp: jax.Array
     kv: jax.Array
 
+    def __check_init__(self):
+        check_gains(self)
+
 
 def _per_channel(name: str, value) -> jax.Array:
     v = jnp.asarray(value, jnp.float64)

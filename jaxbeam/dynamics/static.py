@@ -54,6 +54,10 @@ class TipLoad:
     mx: jax.Array = 0.0
     my: jax.Array = 0.0
 
+    def __check_init__(self):
+        for name in ("fx", "fy", "fz", "mz", "mx", "my"):
+            require_finite(f"tip load {name}", getattr(self, name))
+
     def vector(self) -> jax.Array:
         """P = (F_x, F_y, F_z, M_z, M_x, M_y), conjugate to :data:`TIP_COMPONENTS`."""
         return jnp.stack([jnp.asarray(v, jnp.float64) for v in (self.fx, self.fy, self.fz, self.mz, self.mx, self.my)])

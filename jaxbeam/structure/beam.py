@@ -34,6 +34,9 @@ class Beam:
     length: jax.Array
 
 
+    def __check_init__(self):
+        check_beam(self)  # concrete values only: traced leaves skip (jaxbeam._validation)
+
     def section(self, n_gauss: int = 2) -> SectionProperties:
         """Section constants a_ij, b_i, … of this beam's cross-section."""
         return section_properties(self.points, self.walls, n_gauss=n_gauss)
@@ -42,9 +45,7 @@ class Beam:
 def beam(points, walls: Laminate | Sequence[Laminate], length) -> Beam:
     """Build and validate a :class:`Beam`."""
     walls = walls if isinstance(walls, Laminate) else tuple(walls)
-    b = Beam(points=jnp.asarray(points, jnp.float64), walls=walls, length=jnp.asarray(length, jnp.float64))
-    check_beam(b)
-    return b
+    return Beam(points=jnp.asarray(points, jnp.float64), walls=walls, length=jnp.asarray(length, jnp.float64))
 
 
 def box_beam(width, depth, walls, length) -> Beam:

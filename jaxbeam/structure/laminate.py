@@ -57,6 +57,9 @@ class Laminate:
     thicknesses: jax.Array
     material: Orthotropic
 
+    def __check_init__(self):
+        check_laminate(self)  # concrete values only
+
     @property
     def n_plies(self) -> int:
         return int(jnp.shape(self.angles)[-1])
@@ -93,9 +96,7 @@ def laminate(
         if len(mats) != n:
             raise ValueError(f"material must be one material or one per ply ({n}), got {len(mats)}")
         mat = jax.tree.map(lambda *v: jnp.stack([jnp.asarray(x) for x in v]), *mats)
-    lam = Laminate(angles=jnp.deg2rad(ang), thicknesses=t, material=mat)
-    check_laminate(lam)
-    return lam
+    return Laminate(angles=jnp.deg2rad(ang), thicknesses=t, material=mat)
 
 
 def check_laminate(lam: Laminate) -> None:

@@ -203,6 +203,9 @@ class PiezoLayer:
     position: str | int = static_field(default="outer")
     walls: tuple[int, ...] | None = static_field(default=None)
 
+    def __check_init__(self):
+        check_layer(self)
+
 
 @pytree_dataclass
 class PiezoLayout:
@@ -217,6 +220,9 @@ class PiezoLayout:
     layers: tuple[PiezoLayer, ...]
     sensor_hoop: bool = static_field(default=False)
 
+
+    def __check_init__(self):
+        check_layout(self)
 
     def layer(self, channel: str) -> PiezoLayer | None:
         for lay in self.layers:
