@@ -178,8 +178,6 @@ class WingModel:
         if clash:
             raise ValueError(f"variable(s) {clash} are set both directly and through a link")
         check_names(self._design(), direct + members)
-        if not self.piezo and any(unit_of(n) and n.startswith(("kp", "kv")) for n in direct):
-            raise ValueError(f"gain variables {[n for n in direct if n.startswith(('kp', 'kv'))]} need piezo = true")
 
     def expand(self, values: dict) -> dict:
         """``values`` with every link replaced by its members (coefficient × value)."""
