@@ -32,6 +32,7 @@ from jaxbeam.dynamics.modes import Modes, frequencies, matrices, modes
 from jaxbeam.dynamics.static import StaticResponse, TipLoad, static_response
 from jaxbeam.linalg import eigh_safe, generalized_eigh
 from jaxbeam.structure import piezo  # noqa: F401
+from jaxbeam.structure.piezo import PiezoLayout, default_layout, piezo_layer, piezo_layout
 from jaxbeam.structure.assembled import Structure, assemble_structure
 from jaxbeam.structure.beam import Beam, beam, box_beam, check_beam, diamond_beam
 from jaxbeam.structure.discretisation import Discretisation

@@ -111,3 +111,9 @@ def test_top_level_function_names_survive_the_old_paths():
         warnings.simplefilter("ignore", DeprecationWarning)
         from jaxbeam.modes import Modes  # noqa: F401  (old path)
     assert callable(jaxbeam.modes) and jaxbeam.modes.__module__ == "jaxbeam.dynamics.modes"
+
+
+def test_every_public_name_is_exported():
+    import jaxbeam
+
+    assert [n for n in jaxbeam.__all__ if not hasattr(jaxbeam, n)] == []
