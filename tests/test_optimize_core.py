@@ -110,6 +110,7 @@ def test_scipy_steps_do_not_recompile():
     assert all(v <= 1 for v in sizes.values())
 
 
+@pytest.mark.slow  # long (> 7 s cold): CI runs it with the slow set
 def test_constraint_violation_is_not_success():
     sp = o.DesignSpace.create([o.Variable("ply_angle", 0, 30, 10)])
     prob = o.Problem(sp, MODEL.outputs, o.MaximizeSeparation(0, 1), (o.FrequencyFloor(0, 2000.0),))

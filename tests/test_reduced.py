@@ -70,6 +70,7 @@ def test_more_static_orders_are_more_accurate():
     assert err[1] < err[0] / 10
 
 
+@pytest.mark.slow  # long (> 7 s cold): CI runs it with the slow set
 def test_mass_normal_form_matches_the_k_factor_reduction():
     """modal_inputs (mass-normal form, no N×N Cholesky) vs undamped_modal_inputs (K-factor reduction)."""
     assert has_kronecker_mass("shearable") and not has_kronecker_mass("full")
