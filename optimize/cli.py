@@ -130,8 +130,8 @@ def _damping_plots(out: Path, cfg, res, args) -> None:
     sp = cfg.problem.space
     opt_values = {**dict(sp.fixed), **res.design}
     init_values = {**dict(sp.fixed), **sp.as_dict(sp.initial)}
-    plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values)
-    plot_impulse_before_after(out / "impulse_response.png", model, init_values, opt_values)
+    plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values, names=sp.names)
+    plot_impulse_before_after(out / "impulse_response.png", model, init_values, opt_values, names=sp.names)
 
 
 def run_sweep(args) -> int:

@@ -14,13 +14,21 @@ def _plt():
     return plt
 
 
-def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n: int = 60):
-    """First damping factors against K_v (both channels) at the given design."""
+def _describe(model, values: dict, names) -> str:
+    """``name = value unit`` of the design variables ``names`` (deg, m, s as the names say)."""
+    names = [n for n in (names or values) if n in values]
+    return ", ".join(f"{n} = {float(values[n]):.4g} {model.link_unit(n)}".rstrip() for n in names)
+
+
+def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n: int = 60, names=None):
+    """First damping factors against K_v (both channels) at the given design; ``names``: the design
+    variables to state in the title (default all of ``values``)."""
     import jax
     import jax.numpy as jnp
 
     plt = _plt()
-    kv_max = kv_max or max(3.0 * float(values.get("kv", 0.1)), 0.2)
+    kv_opt = next((float(values[k]) for k in ("kv", "kv_flap", "kv_chord") if k in values), None)
+    kv_max = kv_max or max(3.0 * (kv_opt or 0.1), 0.2)
     kvs = np.linspace(0.0, kv_max, n)
     base = {k: v for k, v in values.items() if not k.startswith("kv")}
     f = jax.jit(jax.vmap(lambda kv: model.outputs({**base, "kv": kv})["damping"]))
@@ -28,11 +36,12 @@ def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     for j in range(min(xi.shape[1], 4)):
         ax.plot(kvs, xi[:, j], label=f"mode {j + 1}")
-    if "kv" in values:
-        ax.axvline(float(values["kv"]), color="k", ls="--", lw=1, label="optimum K_v")
-    ax.set_xlabel("K_v [s]")
-    ax.set_ylabel("damping factor ξ")
-    ax.set_title(f"damping vs velocity gain at ply angle {float(values.get('ply_angle', 0.0)):.2f}°")
+    if kv_opt is not None:
+        ax.axvline(kv_opt, color="k", ls="--", lw=1, label="design K_v")
+    ax.set_xlabel("K_v, both channels [s]")
+    ax.set_ylabel("damping factor ξ [–]")
+    others = _describe(model, values, [k for k in (names or values) if not k.startswith("kv")])
+    ax.set_title("damping vs velocity gain" + (f"\nat {others}" if others else ""), fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -40,24 +49,25 @@ def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n
     plt.close(fig)
 
 
-def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: float = 0.3, n: int = 1500):
+def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: float = 0.3, n: int = 1500,
+                              names=None):
     """Tip flapwise deflection after a unit tip impulse (1 N s), initial vs optimised design, under
-    their velocity feedback."""
+    their velocity feedback; ``names``: the design variables to state in the legend."""
     from jaxbeam.control.response import impulse_response
 
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 3.6))
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
     t = np.linspace(0.0, t_end, n)
     for label, vals in (("initial", before), ("optimised", after)):
         beam, layout, g = model.beam(vals), model.layout(vals), model.gains(vals)
-        r = impulse_response(beam, layout, t, law="velocity", g=g, direction="flap", n_terms=model.n_terms)
-        ax.plot(t, np.asarray(r.tip_deflection), label=f"{label} (ply angle {float(vals.get('ply_angle', 0)):.1f}°, "
-                f"K_v = {float(vals.get('kv', 0)):.3g} s)")
+        r = impulse_response(beam, layout, t, law="velocity", g=g, direction="flap", n_terms=model.n_terms,
+                             model=model.model)
+        ax.plot(t, np.asarray(r.tip_deflection), label=f"{label}: {_describe(model, vals, names)}")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("tip flapwise deflection [m]")
     ax.set_title("unit tip impulse response")
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=1, frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
