@@ -153,9 +153,13 @@ def plot_convergence(path, result: OptimizeResult, problem: Problem):
     h = np.array([physical_objective(problem, v)[0] for v in result.history]) if result.history else np.array([])
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     ax.plot(np.arange(1, h.size + 1), h, "o-", ms=3)
+    import textwrap
+
+    _, sense, desc = physical_objective(problem, 0.0)
     ax.set_xlabel("iteration")
-    ax.set_ylabel(physical_objective(problem, 0.0)[2][:60])
-    ax.set_title(f"convergence ({result.driver})")
+    ax.set_ylabel(f"objective ({sense}d)")
+    ax.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
+    ax.set_title(f"convergence ({result.driver})\n" + "\n".join(textwrap.wrap(desc, 70)), fontsize=9)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
