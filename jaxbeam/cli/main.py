@@ -203,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(f"jaxbeam: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `jaxbeam … | head`: the reader left; not an error of ours
+        sys.stderr.close()
+        return 0
     finally:
         warnings.formatwarning = plain
 

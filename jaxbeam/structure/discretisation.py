@@ -103,9 +103,14 @@ def dropped_couplings(a, model: str, rtol: float = 1e-6) -> list[str]:
 
 
 def warn_dropped(beam, model: str, source: str, stacklevel: int = 2) -> list[str]:
-    """Warn (``UserWarning``) when ``model`` drops couplings of ``beam``'s section; returns them."""
+    """Warn (``UserWarning``) when the default ``"shearable"`` model drops couplings of ``beam``'s section
+    (e.g. the bending–twist a37 of a CAS box, or the bending–warping a36 of an unsymmetric polygon); returns
+    them. The reduced models (``unshearable``, ``extension-twist``) drop couplings by definition and a chosen
+    one is not warned about; ``full`` drops none. Costs one section compilation per pytree structure."""
     import warnings
 
+    if model != DEFAULT_MODEL:
+        return []
     dropped = dropped_couplings(section_stiffness(beam.points, beam.walls), model)
     if dropped:
         warnings.warn(
