@@ -29,7 +29,7 @@ import jax
 
 import jaxbeam
 from jaxbeam.cases.examples import EXAMPLES, N_PLIES
-from jaxbeam.control.closed_loop import adaptive_system, check_design, closed_loop_of_system
+from jaxbeam.control.closed_loop import adaptive_system, closed_loop_of_system
 from jaxbeam.design.file import example_raw, parse_design
 from jaxbeam.design.parameters import apply, check_names, parameters, unit_of
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation, warn_dropped
@@ -202,13 +202,6 @@ class WingModel:
 
     def gains(self, values: dict):
         return self.parts(values)[2]
-
-    def check_values(self, values: dict) -> None:
-        """All physical checks on a concrete design (the same as the design file's constructors run)."""
-        beam, layout, _ = self.parts({k: float(v) for k, v in values.items()})
-        jaxbeam.check_beam(beam)
-        if self.piezo:
-            check_design(beam, layout, self.n_terms, self.model)
 
     def outputs(self, values: dict) -> dict[str, jax.Array]:
         """Frequencies (rad/s), mass (kg) and, with piezo, damping factors of a design."""

@@ -367,3 +367,19 @@ def test_thesis_wing_model_equals_direct_closed_loop():
     assert np.all(np.asarray(ref.damping) > 0)  # both modes actuated: a relative comparison is meaningful
     np.testing.assert_allclose(np.asarray(out["damping"]), np.asarray(ref.damping), rtol=1e-10)
     np.testing.assert_allclose(np.asarray(out["damped_frequencies"]), np.asarray(ref.damped_frequencies), rtol=1e-10)
+
+
+def test_design_table_writes_the_values_apply_sets():
+    """optimum.toml's writer and the traced setter agree: the file of a design with values set builds the
+    same beam, layout and gains (vertices, a material constant, per-wall and per-ply names, thickness, gain)."""
+    from jaxbeam.design.file import parse_design
+    from jaxbeam.design.parameters import apply, design_table
+
+    d = load_design("examples/wing.toml")
+    values = {"point2_x": -0.12, "E1": 2.1e11, "wall1_ply_angle": 10.0, "wall3_ply_angle_2": -5.0,
+              "ply_thickness_1": 3e-4, "flap_thickness": 4e-4, "kv_flap": 0.03}
+    want = apply(d, values)
+    got = apply(parse_design(design_table(d, values)), {})
+    for a, b in zip(jax.tree.leaves(want), jax.tree.leaves(got)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert jax.tree.structure(want) == jax.tree.structure(got)

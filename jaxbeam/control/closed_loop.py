@@ -47,7 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxbeam._pytree import pytree_dataclass
-from jaxbeam._validation import require_finite, require_int_at_least, require_nonnegative
+from jaxbeam._validation import concrete, require_finite, require_int_at_least, require_nonnegative
 from jaxbeam.dynamics.modes import _field_group_masks, share_out_labels
 from jaxbeam.linalg import cluster_ids, generalized_eigh
 from jaxbeam.structure.assembled import Structure, structure_of
@@ -312,7 +312,7 @@ def closed_loop(
         g = gains() if g is None else g
         if check:
             check_gains(g)
-            present = np.asarray(beam.coefficients.present) if not isinstance(beam.coefficients.present, jax.core.Tracer) else None
+            present = concrete(beam.coefficients.present)  # None when traced
             if present is not None and not np.any(present):
                 raise ValueError("the structure has no piezo layers: assemble it from a design with [piezo]")
         if solver == "full":

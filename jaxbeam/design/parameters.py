@@ -65,7 +65,7 @@ _PATTERNS = [  # (regex, kind, unit): kinds are the quantity a name sets
     (r"ply_thickness_(?P<k>[1-9]\d*)", "ply_thickness", "m"),
     (r"wall(?P<i>0|[1-9]\d*)_ply_thickness_(?P<k>[1-9]\d*)", "ply_thickness", "m"),
     (r"width|depth", "size", "m"),
-    (r"point(?P<i>0|[1-9]\d*)_(?P<c>x|y)", "point", "m"),
+    (r"point(?P<v>0|[1-9]\d*)_(?P<c>x|y)", "point", "m"),
     (r"length", "length", "m"),
     (r"E1|E2|E3|G12|G13|G23|nu12|nu13|nu23|rho", "material", None),
     (r"piezo_thickness", "piezo_thickness", "m"),
@@ -97,6 +97,7 @@ class _Name:
     unit: str
     wall: int | None = None
     ply: int | None = None  # 0-based
+    vertex: int | None = None
     coord: str | None = None
     channel: str | None = None
     gain: str | None = None
@@ -119,7 +120,8 @@ def parse_name(name: str) -> _Name:
             unit = "-" if g["g"] == "kp" else "s"
         return _Name(
             name, kind, unit, wall=int(g["i"]) if g.get("i") is not None else None,
-            ply=int(g["k"]) - 1 if g.get("k") is not None else None, coord=g.get("c"), channel=g.get("ch"),
+            ply=int(g["k"]) - 1 if g.get("k") is not None else None, vertex=int(g["v"]) if g.get("v") is not None else None,
+            coord=g.get("c"), channel=g.get("ch"),
             gain=g.get("g"),
         )
     raise ValueError(f"design variable {name!r} has no known form; see `jaxbeam variables DESIGN.toml` for the names")
@@ -332,7 +334,7 @@ def _points(design, values, parsed) -> jax.Array:
     pts = b.points
     for p in parsed:
         if p.kind == "point":
-            pts = jnp.asarray(pts).at[p.wall, 0 if p.coord == "x" else 1].set(_f64(values[p.name]))
+            pts = jnp.asarray(pts).at[p.vertex, 0 if p.coord == "x" else 1].set(_f64(values[p.name]))
     return pts
 
 
@@ -348,8 +350,6 @@ def design_table(design, values: Mapping[str, float], analysis=None) -> dict:
     section into a polygon, a material constant into a ``[materials.NAME-design]`` copy, gains into
     ``[control] kp``/``kv`` = [flap, chord]."""
     import copy
-
-    from jaxbeam.structure.materials import MATERIALS
 
     check_names(design, list(values))
     raw = copy.deepcopy(design.raw)
@@ -391,18 +391,13 @@ def design_table(design, values: Mapping[str, float], analysis=None) -> dict:
             for i in walls_of(p):
                 thick[i][p.ply] = v
         elif p.kind == "material":
+            # a copy of each host material with the constant set: [materials.NAME-design]
             names = lam["material"] if isinstance(lam["material"], list) else [lam["material"]]
-            mats = {**{k: _material_table(m) for k, m in MATERIALS.items()}, **raw.get("materials", {})}
-            new = {}
-            for nm in names:
-                table = dict(mats[nm]) if nm in mats else _material_table(design.materials[nm])
-                table[p.name] = v
-                new[nm] = table
-            raw.setdefault("materials", {})
             rename = {nm: nm if nm.endswith("-design") else f"{nm}-design" for nm in names}
-            for nm, table in new.items():
-                raw["materials"][rename[nm]] = table
-            lam["material"] = [rename[n] for n in lam["material"]] if isinstance(lam["material"], list) else rename[lam["material"]]
+            for nm in set(names):
+                table = raw.setdefault("materials", {}).get(rename[nm]) or _material_table(design.materials[nm])
+                raw["materials"][rename[nm]] = {**table, p.name: v}
+            lam["material"] = [rename[n] for n in names] if isinstance(lam["material"], list) else rename[names[0]]
         elif p.kind == "size":
             raw["section"][p.name] = v
         elif p.kind == "length":
@@ -411,7 +406,7 @@ def design_table(design, values: Mapping[str, float], analysis=None) -> dict:
         pts = np.asarray(design.raw_points(), np.float64).tolist()
         for p in parsed:
             if p.kind == "point":
-                pts[p.wall][0 if p.coord == "x" else 1] = float(values[p.name])
+                pts[p.vertex][0 if p.coord == "x" else 1] = float(values[p.name])
         raw["section"] = {"shape": "polygon", "points": pts}
     lam["angles_deg"] = angles if per_wall else angles[0]
     lam["ply_thickness"] = thick if per_wall else thick[0]

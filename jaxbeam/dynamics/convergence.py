@@ -20,6 +20,7 @@ import dataclasses
 
 import numpy as np
 
+from jaxbeam.structure.assembled import assemble_structure
 from jaxbeam.structure.beam import Beam
 from jaxbeam.structure.discretisation import MAX_N_TERMS, Discretisation
 
@@ -67,8 +68,6 @@ def convergence(design, layout=None, *, discretisation: Discretisation | None = 
     """The n → n + 2 change of the ``n_modes`` lowest frequencies (and closed-loop damping, when the design has
     piezo layers) of a :class:`~jaxbeam.design.file.Design` (``piezo=False``: its host beam alone) or a bare beam
     (+ ``layout``)."""
-    from jaxbeam.structure.assembled import assemble_structure
-
     if isinstance(design, (list, tuple)):
         raise ValueError("convergence(design, layout=...): pass the beam and its layout separately")
     d0 = discretisation or getattr(design, "analysis", None) or Discretisation()
