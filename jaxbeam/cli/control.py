@@ -67,11 +67,13 @@ def _load(args, angle: float | None):
 
 
 def _cmd_closed_loop(args) -> int:
-    from jaxbeam.control.closed_loop import adaptive_system, closed_loop, mode_labels
+    from jaxbeam.control.closed_loop import mode_labels
+    from jaxbeam.structure.assembled import assemble_structure
+    from jaxbeam.structure.discretisation import Discretisation
 
     label, beam, layout, st, model = _load(args, args.ply_angle)
-    r = closed_loop(beam, layout, st.gains, n_terms=st.n_terms, n_modes=st.n_modes, model=model)
-    sys = adaptive_system(beam, layout, n_terms=st.n_terms, model=model)
+    sys = assemble_structure(beam, layout, discretisation=Discretisation(model, st.n_terms))  # once, compiled
+    r = sys.closed_loop(st.gains, n_modes=st.n_modes)
     labels = mode_labels(sys, st.gains, st.n_modes, model=model)
     osc = np.asarray(r.oscillatory)
     lam = np.asarray(r.eigenvalues)
@@ -121,8 +123,10 @@ def _cmd_closed_loop(args) -> int:
 
 
 def _cmd_gain_sweep(args) -> int:
-    from jaxbeam.control.closed_loop import adaptive_system, gain_sweep
+    from jaxbeam.control.closed_loop import gain_sweep
     from jaxbeam.plotting import gain_sweep_figure
+    from jaxbeam.structure.assembled import assemble_structure
+    from jaxbeam.structure.discretisation import Discretisation
 
     lo, hi = args.range
     if args.gain == "kv" and lo < 0:
@@ -139,7 +143,7 @@ def _cmd_gain_sweep(args) -> int:
     sweeps, rows = {}, []
     for a in angles:
         label, beam, layout, st, model = _load(args, a)
-        sys = adaptive_system(beam, layout, n_terms=st.n_terms, model=model)
+        sys = assemble_structure(beam, layout, discretisation=Discretisation(model, st.n_terms))
         s = gain_sweep(sys, args.gain, values, base=st.gains, n_track=args.modes)
         sweeps[0.0 if a is None else a] = s
         for k, gval in enumerate(s.gains):
