@@ -82,12 +82,13 @@ class Gains:
 
 
 def _per_channel(name: str, value) -> jax.Array:
-    v = jnp.asarray(value, jnp.float64)
+    xp = jnp if any(isinstance(a, jax.core.Tracer) for a in jax.tree.leaves(value)) else np  # no eager compiles
+    v = xp.asarray(value, np.float64)
     if v.ndim == 0:
-        v = jnp.broadcast_to(v, (len(CHANNELS),))
+        v = xp.broadcast_to(v, (len(CHANNELS),))
     if v.shape != (len(CHANNELS),):
         raise ValueError(f"{name} must be one value or one per channel {list(CHANNELS)}, got shape {v.shape}")
-    return v
+    return jnp.asarray(v)
 
 
 def gains(kp=0.0, kv=0.0) -> Gains:

@@ -33,6 +33,7 @@ from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from jaxbeam._pytree import pytree_dataclass
 from jaxbeam._validation import concrete, require_finite, require_positive
@@ -80,13 +81,15 @@ def laminate(
     ``ply_thickness`` is one thickness for all plies or one per ply (m); ``material`` is one material for
     all plies or one per ply.
     """
-    ang = jnp.atleast_1d(jnp.asarray(angles_deg, dtype=jnp.float64))
+    # numpy for concrete inputs (a file's lay-up: no eager XLA compilations), jax.numpy inside a trace
+    xp = jnp if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((angles_deg, ply_thickness, material))) else np
+    ang = xp.atleast_1d(xp.asarray(angles_deg, dtype=np.float64))
     if ang.ndim != 1 or ang.shape[0] < 1:
         raise ValueError(f"angles_deg must be a non-empty 1-D sequence, got shape {ang.shape}")
     n = ang.shape[0]
-    t = jnp.asarray(ply_thickness, dtype=jnp.float64)
+    t = xp.asarray(ply_thickness, dtype=np.float64)
     if t.ndim == 0:
-        t = jnp.full((n,), t)
+        t = xp.full((n,), t)
     if t.shape != (n,):
         raise ValueError(f"ply_thickness must be one value or one per ply ({n}), got shape {t.shape}")
     if isinstance(material, Orthotropic):
@@ -95,8 +98,8 @@ def laminate(
         mats = list(material)
         if len(mats) != n:
             raise ValueError(f"material must be one material or one per ply ({n}), got {len(mats)}")
-        mat = jax.tree.map(lambda *v: jnp.stack([jnp.asarray(x) for x in v]), *mats)
-    return Laminate(angles=jnp.deg2rad(ang), thicknesses=t, material=mat)
+        mat = jax.tree.map(lambda *v: jnp.asarray(xp.stack([xp.asarray(x) for x in v])), *mats)
+    return Laminate(angles=jnp.asarray(xp.deg2rad(ang)), thicknesses=jnp.asarray(t), material=mat)
 
 
 def check_laminate(lam: Laminate) -> None:

@@ -169,9 +169,13 @@ def check_admissible(mat: Orthotropic) -> None:
                 f"inadmissible Poisson ratio {nu}={show(vals[nu])}: the compliance is positive definite only if "
                 f"|{nu}| < sqrt({Ei}/{Ej}) = {show(limit)}"
             )
-    with jax.ensure_compile_time_eval():  # concrete values may be checked while a caller traces
-        S = np.asarray(compliance(Orthotropic(**{k: jnp.asarray(v) for k, v in vals.items()})))
-    eig = np.linalg.eigvalsh(S[..., :3, :3])
+    v = vals  # the normal block of compliance(), in numpy (no eager XLA compilations for a check)
+    S3 = np.stack([
+        np.stack(np.broadcast_arrays(1 / v["E1"], -v["nu12"] / v["E1"], -v["nu13"] / v["E1"]), axis=-1),
+        np.stack(np.broadcast_arrays(-v["nu12"] / v["E1"], 1 / v["E2"], -v["nu23"] / v["E2"]), axis=-1),
+        np.stack(np.broadcast_arrays(-v["nu13"] / v["E1"], -v["nu23"] / v["E2"], 1 / v["E3"]), axis=-1),
+    ], axis=-2)
+    eig = np.linalg.eigvalsh(S3)
     if np.any(eig <= 0):
         raise ValueError(
             f"inadmissible Poisson ratios nu12={show(vals['nu12'])}, nu13={show(vals['nu13'])}, "
