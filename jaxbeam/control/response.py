@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxbeam._pytree import pytree_dataclass
-from jaxbeam._validation import require_finite
+from jaxbeam._validation import concrete, require_finite
 from jaxbeam.control.closed_loop import (
     AdaptiveSystem,
     Gains,
@@ -171,10 +171,13 @@ def impulse_response(
             raise ValueError("impulse_response(structure, t, …): give the times second")
         sys, t = beam, layout
         n_terms, model = sys.discretisation.n_terms, sys.discretisation.model
+    t_value = concrete(t)  # None inside a trace over t (then the checks are the caller's)
+    if t_value is not None:
+        t_value = np.atleast_1d(np.asarray(t_value, np.float64))
+        require_finite("t", t_value)
+        if np.any(t_value < 0):
+            raise ValueError(f"times must be >= 0, got min(t)={float(np.min(t_value))!r} s")
     t = jnp.atleast_1d(jnp.asarray(t, jnp.float64))
-    require_finite("t", t)
-    if np.any(np.asarray(t) < 0):
-        raise ValueError(f"times must be >= 0, got min(t)={float(np.min(np.asarray(t)))!r} s")
     tip_force_vector(model, 1, direction)
     g = gains() if g is None else g
     check_gains(g)
