@@ -11,6 +11,11 @@ Why this shape (docs/theory.md §8):
   host, sharding over host devices hung or failed in most configurations, while two worker processes with
   ``PJRT_NPROC=1`` and ``OPENBLAS_NUM_THREADS=1`` each were reliable (1.9×). Workers are started with
   the ``spawn`` method and inherit those variables; each compiles once and evaluates many chunks.
+* **One compiled function per spec, in every process.** The compiled function is cached per
+  :class:`SweepSpec`, a value: its model is a value-hashable object (a bound method is turned into an
+  :class:`~optimize.callables.Method`), so the spec a worker unpickles for its second chunk equals the first
+  and nothing is traced or compiled again (each worker reports its compilations per chunk; see
+  ``stats`` of :func:`evaluate`).
 * **Accelerators.** On a machine with several accelerator devices, :func:`evaluate` with
   ``devices="all"`` shards each chunk's batch axis over ``jax.devices()`` with a 1-D
   ``jax.sharding.Mesh``/``NamedSharding`` (chunk rounded to a multiple of the device count). The same code
@@ -32,6 +37,24 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .callables import as_value
+
+_COMPILATIONS = [0]  # lowerings to XLA in this process (a new compilation, or a persistent-cache load)
+_LISTENING = [False]
+
+
+def compilations() -> int:
+    """How many functions this process has lowered for compilation so far (JAX's
+    ``/jax/core/compile/jaxpr_to_mlir_module_duration`` events; counted from the first call)."""
+    if not _LISTENING[0]:
+        def count(name, *_, **__):
+            if name == "/jax/core/compile/jaxpr_to_mlir_module_duration":
+                _COMPILATIONS[0] += 1
+
+        jax.monitoring.register_event_duration_secs_listener(count)
+        _LISTENING[0] = True
+    return _COMPILATIONS[0]
+
 
 @dataclasses.dataclass(frozen=True)
 class SweepSpec:
@@ -46,6 +69,7 @@ class SweepSpec:
     chunk: int = 1024
 
     def __post_init__(self):
+        object.__setattr__(self, "model", as_value(self.model))
         if self.chunk < 1:
             raise ValueError(f"chunk={self.chunk!r} must be >= 1")
         if not self.variables:
@@ -106,12 +130,15 @@ def evaluate(
     devices: str | None = None,
     progress: bool = False,
     timeout: float | None = None,
+    stats: dict | None = None,
 ) -> dict[str, np.ndarray]:
     """Evaluate ``samples`` (N, len(variables)) in chunks; returns output key → (N, …) numpy arrays.
 
     ``workers`` > 1 spreads chunks over that many ``spawn``-ed processes (each with ``PJRT_NPROC=1``,
     ``OPENBLAS_NUM_THREADS=1``); ``timeout`` (s) bounds the wait for each chunk. ``devices="all"`` shards
-    each chunk over every JAX device (accelerator hosts).
+    each chunk over every JAX device (accelerator hosts). ``stats``, a dict, receives ``chunks`` (how many)
+    and ``compilations``: per process that evaluated chunks (``"main"`` or ``"worker 0"``, …), the number of
+    functions compiled while evaluating each of its chunks, in order (after the first chunk: zeros).
     """
     x = np.asarray(samples, np.float64)
     if x.ndim != 2 or x.shape[1] != len(spec.variables):
@@ -137,19 +164,28 @@ def evaluate(
             parts.append({k: np.asarray(v)[:n] for k, v in out.items()})
             prog.update(n)
     elif workers == 1:
+        per_chunk = []
         for s in starts:
+            before = compilations()
             parts.append(_evaluate_chunk(spec, x[s : s + spec.chunk]))
+            per_chunk.append(compilations() - before)
             prog.update(parts[-1][spec.output_keys[0]].shape[0])
+        counts = {"main": per_chunk}
     else:
         chunks = [x[s : s + spec.chunk] for s in starts]
-        for out in _run_workers(spec, chunks, workers, timeout):
+        counts = {}
+        for out, (who, n_compiled) in _run_workers(spec, chunks, workers, timeout):
             parts.append(out)
+            counts.setdefault(f"worker {who}", []).append(n_compiled)
             prog.update(out[spec.output_keys[0]].shape[0])
+    if stats is not None:
+        stats.update(chunks=len(parts), compilations=counts if devices != "all" else {})
     return {k: np.concatenate([p[k] for p in parts]) for k in spec.output_keys}
 
 
 def _run_workers(spec: SweepSpec, chunks: list[np.ndarray], workers: int, timeout: float | None):
-    """Evaluate chunks on ``workers`` ``python -m optimize._worker`` processes; yields results in order.
+    """Evaluate chunks on ``workers`` ``python -m optimize._worker`` processes; yields (result, (worker
+    index, compilations during that chunk)) in chunk order.
 
     Each worker gets whole chunks round-robin from a shared queue; a worker that exceeds ``timeout`` (s)
     on one chunk is killed and ``TimeoutError`` raised, so a sweep can never hang.
@@ -168,7 +204,7 @@ def _run_workers(spec: SweepSpec, chunks: list[np.ndarray], workers: int, timeou
     next_index = [0]
     lock = threading.Lock()
 
-    def serve(proc):
+    def serve(k, proc):
         while True:
             with lock:
                 i = next_index[0]
@@ -177,9 +213,11 @@ def _run_workers(spec: SweepSpec, chunks: list[np.ndarray], workers: int, timeou
                 return
             write_message(proc.stdin, (spec, chunks[i]))
             msg = read_message(proc.stdout)
-            results[i] = msg if msg is not None else ("error", f"worker exited with code {proc.poll()}")
+            if msg is None:
+                msg = ("error", f"worker exited with code {proc.poll()}", 0)
+            results[i] = (*msg, k)
 
-    threads = [threading.Thread(target=serve, args=(p,), daemon=True) for p in procs]
+    threads = [threading.Thread(target=serve, args=(k, p), daemon=True) for k, p in enumerate(procs)]
     try:
         for t in threads:
             t.start()
@@ -191,11 +229,11 @@ def _run_workers(spec: SweepSpec, chunks: list[np.ndarray], workers: int, timeou
                 if not any(t.is_alive() for t in threads) and results[i] is None:
                     raise RuntimeError("sweep workers stopped before finishing")
                 time.sleep(0.01)
-            status, payload = results[i]
+            status, payload, n_compiled, who = results[i]
             if status != "ok":
                 raise RuntimeError(f"sweep worker failed on chunk {i}: {payload}")
             results[i] = ("done", None)
-            yield payload
+            yield payload, (who, n_compiled)
     finally:
         for p in procs:
             try:
