@@ -32,12 +32,13 @@ def run_optimize(args) -> int:
 
     t_run = time.perf_counter()
     path = Path(args.problem) if args.problem else default_problem_path()
-    cfg = load_problem(path)
+    cfg = _with_solver(load_problem(path), getattr(args, "solver", None))
     prob, drv = cfg.problem, cfg.driver
     out = Path(args.out)
     _say(args, f"problem: {path if args.problem else 'built-in default (' + str(path.name) + ')'}")
     _say(args, prob.describe())
     _say(args, f"variables: {', '.join(f'{v.name} in [{v.lower:g}, {v.upper:g}] {v.unit}' for v in prob.space.variables)}")
+    _say(args, f"model: {cfg.model.model}, n_terms = {cfg.model.n_terms}" + (f", {_solver_text(cfg.model)}" if cfg.model.piezo else ""))
     kind, method = drv.method.split(":")
     verbose = not args.quiet
     if kind == "scipy":
@@ -63,7 +64,9 @@ def run_optimize(args) -> int:
     grid = None
     if cfg.grid_levels is not None and not args.no_grid:
         _say(args, f"brute-force grid {'x'.join(map(str, cfg.grid_levels))} for the check and the objective map …")
-        pts, axes, vals, viol = grid_objective(prob, cfg.grid_levels, workers=args.workers, progress=verbose)
+        grid_stats: dict = {}
+        pts, axes, vals, viol = grid_objective(prob, cfg.grid_levels, workers=args.workers, progress=verbose,
+                                               stats=grid_stats)
         feasible = viol <= prob.constraint_tol
         masked = np.where(feasible, vals, np.inf)
         k = int(np.argmin(masked))
@@ -77,7 +80,8 @@ def run_optimize(args) -> int:
         )
         _say(args, summary)
         grid = {"levels": list(cfg.grid_levels), "best_x": pts[k].tolist(), "best_objective": float(masked[k]),
-                "grid_step": steps.tolist(), "agrees": within, "summary": summary}
+                "grid_step": steps.tolist(), "agrees": within, "summary": summary,
+                "compilations_per_chunk": grid_stats.get("compilations", {})}
     out.mkdir(parents=True, exist_ok=True)
     if not args.no_plots:
         plot_convergence(out / "convergence.png", res, prob)
@@ -89,8 +93,10 @@ def run_optimize(args) -> int:
         "problem_file": str(path),
         "optimum_file": str(optimum),
         "total_wall_time_s": time.perf_counter() - t_run,
+        "solver": cfg.model.solver_choice.as_table() if cfg.model.piezo else None,
         "provenance": provenance("jaxbeam optimize", model=cfg.model.model, n_terms=cfg.model.n_terms,
-                                 design=cfg.model.source, problem=str(path)),
+                                 design=cfg.model.source, problem=str(path),
+                                 **({"solver": cfg.model.solver} if cfg.model.piezo else {})),
     }
     rep = write_report(out, prob, res, grid=grid, title="jaxbeam optimize", extra=extra)
     _say(args, f"optimum: {json.dumps(rep['design'])}; objective {rep['objective']:.6g} ({rep['sense']}), "
@@ -108,7 +114,8 @@ def write_optimum(path: Path, cfg, res) -> Path:
 
     model = cfg.model
     values = model.expand({**dict(cfg.problem.space.fixed), **res.design})
-    table = design_table(model._design(), values, analysis=model.discretisation)
+    table = design_table(model._design(), values, analysis=model.discretisation,
+                         solver=model.solver_choice if model.piezo else None)
     order = ("materials", "section", "laminate", "beam", "piezo", "control", "analysis")
     table = {k: table[k] for k in sorted(table, key=lambda k: order.index(k) if k in order else len(order))}
     head = (f"# optimum of {cfg.source} ({res.driver}; {'success' if res.success else 'NOT successful'}): "
@@ -127,25 +134,47 @@ def _damping_plots(out: Path, cfg, res, args) -> None:
         from .plots import plot_damping_vs_kv, plot_impulse_before_after
     except ImportError:
         return
+    from .report import damping_vs_kv
+
     sp = cfg.problem.space
     opt_values = {**dict(sp.fixed), **res.design}
     init_values = {**dict(sp.fixed), **sp.as_dict(sp.initial)}
-    plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values, names=sp.names)
+    kvs, xi = damping_vs_kv(cfg.problem, opt_values)
+    plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values, kvs, xi, names=sp.names)
     plot_impulse_before_after(out / "impulse_response.png", model, init_values, opt_values, names=sp.names)
+
+
+def _solver_text(model) -> str:
+    if model.solver == "full":
+        return "full closed loop (2N states)"
+    return (f"reduced closed loop ({model.retained_modes} modes + {model.static_orders} static-correction orders, "
+            f"{2 * model.retained_modes + 4 * model.static_orders} states)")
+
+
+def _with_solver(cfg, solver: str | None):
+    """``cfg`` with its model's closed-loop solver replaced by ``--solver`` (when given)."""
+    import dataclasses
+
+    if solver is None or solver == cfg.model.solver:
+        return cfg
+    model = dataclasses.replace(cfg.model, solver=solver, retained_modes=None, static_orders=None)
+    if hasattr(cfg, "problem"):
+        return dataclasses.replace(cfg, model=model, problem=dataclasses.replace(cfg.problem, model=model))
+    return dataclasses.replace(cfg, model=model)
 
 
 def run_sweep(args) -> int:
     from .config import load_sweep
     from .sweep import SweepSpec, evaluate, save_csv, save_npz, track_modes
 
-    cfg = load_sweep(args.sweep)
+    cfg = _with_solver(load_sweep(args.sweep), getattr(args, "solver", None))
     workers = args.workers or cfg.workers
-    spec = SweepSpec(cfg.model.outputs, cfg.space.names, cfg.output_keys, cfg.space.fixed, chunk=cfg.chunk)
-    _say(args, f"sweep: {cfg.samples.shape[0]} designs over {', '.join(cfg.space.names)}; chunk {cfg.chunk}, {workers} worker(s)")
+    _say(args, f"sweep: {cfg.samples.shape[0]} designs over {', '.join(cfg.space.names)}; chunk {cfg.chunk}, {workers} worker(s)"
+         + (f"; {_solver_text(cfg.model)}" if cfg.model.piezo else ""))
     keys = cfg.output_keys + (("mode_vectors",) if cfg.track and "mode_vectors" not in cfg.output_keys else ())
-    if keys != cfg.output_keys:
-        spec = SweepSpec(cfg.model.outputs, cfg.space.names, keys, cfg.space.fixed, chunk=cfg.chunk)
-    res = evaluate(spec, cfg.samples, workers=workers, progress=not args.quiet)
+    spec = SweepSpec(cfg.model, cfg.space.names, keys, cfg.space.fixed, chunk=cfg.chunk)
+    stats: dict = {}
+    res = evaluate(spec, cfg.samples, workers=workers, progress=not args.quiet, stats=stats)
     if cfg.track:
         perm = track_modes(res["frequencies"], res["mode_vectors"])
         res["frequencies"] = np.take_along_axis(res["frequencies"], perm, axis=1)
@@ -166,7 +195,9 @@ def run_sweep(args) -> int:
     meta = provenance("jaxbeam sweep", model=cfg.model.model, n_terms=cfg.model.n_terms, design=cfg.model.source,
                       sweep=str(args.sweep), designs=int(cfg.samples.shape[0]), variables=list(cfg.space.names),
                       units=[v.unit for v in cfg.space.variables], fixed=dict(cfg.space.fixed),
-                      outputs=list(cfg.output_keys), workers=workers, chunk=cfg.chunk)
+                      outputs=list(cfg.output_keys), workers=workers, chunk=cfg.chunk,
+                      **({"solver": cfg.model.solver_choice.as_table()} if cfg.model.piezo else {}),
+                      compilations_per_chunk=stats.get("compilations", {}))
     (out / "sweep.json").write_text(json.dumps(meta, indent=2))
     _say(args, f"wrote {out / 'sweep.csv'}, {out / 'sweep.npz'} and {out / 'sweep.json'}")
     return 0
@@ -194,11 +225,15 @@ def run_sensitivity(args) -> int:
 
 
 def register(sub) -> None:
+    from jaxbeam.cli.main import ANGLE, COUNT, WORKERS, Number  # argparse types, checked before any model is built
+
     p = sub.add_parser("optimize", help="the main job: tailor ply angle and gains (default: diamond wing, max damping)")
     p.add_argument("problem", nargs="?", help="PROBLEM.toml (default: the built-in diamond-wing damping problem)")
     p.add_argument("--out", default="results", help="output folder (default results/)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes for the brute-force grid (default 1)")
+    p.add_argument("--workers", type=WORKERS, default=1, help="worker processes for the brute-force grid (default 1)")
     p.add_argument("--no-grid", action="store_true", help="skip the brute-force grid check and map")
+    p.add_argument("--solver", choices=["reduced", "full"], default=None,
+                   help="closed-loop solver (default [model] solver, else reduced: 2m + 4p states; full: 2N states)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run_optimize)
@@ -206,7 +241,9 @@ def register(sub) -> None:
     p = sub.add_parser("sweep", help="batched design sweep (grid or Latin hypercube) to CSV/NPZ")
     p.add_argument("sweep", help="SWEEP.toml")
     p.add_argument("--out", default="results", help="output folder (default results/)")
-    p.add_argument("--workers", type=int, default=None, help="override [run] workers")
+    p.add_argument("--workers", type=WORKERS, default=None, help="override [run] workers")
+    p.add_argument("--solver", choices=["reduced", "full"], default=None,
+                   help="closed-loop solver (default [model] solver, else reduced: 2m + 4p states; full: 2N states)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run_sweep)
@@ -214,10 +251,10 @@ def register(sub) -> None:
     p = sub.add_parser("sensitivity", help="d ln(omega) / d ln(x) of the lowest frequencies w.r.t. every design variable")
     p.add_argument("design", nargs="?", help="DESIGN.toml")
     p.add_argument("--example", choices=["box-beam", "diamond-wing"])
-    p.add_argument("--ply-angle", type=float, default=None, metavar="DEG")
-    p.add_argument("--n-terms", type=int, default=None, help="Galerkin terms per field (default [analysis], else 10)")
+    p.add_argument("--ply-angle", type=ANGLE, default=None, metavar="DEG")
+    p.add_argument("--n-terms", type=Number(int), default=None, help="Galerkin terms per field (default [analysis], else 10)")
     p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"])
-    p.add_argument("--modes", type=int, default=4)
+    p.add_argument("--modes", type=COUNT, default=4)
     p.add_argument("--variables", nargs="+", metavar="NAME",
                    help="variables to differentiate by (default every independent one; see `jaxbeam variables`)")
     p.add_argument("--json", action="store_true")

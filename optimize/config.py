@@ -7,6 +7,8 @@ PROBLEM.toml (all SI; angles in degrees; mode numbers 1-based)::
     n_terms = 8                  # Galerkin terms per field
     n_frequencies = 4            # modes kept in the outputs
     piezo = true                 # default PZT layout, closed loop (needed for damping objectives)
+    # solver = "reduced"         # closed loop: "reduced" (default; 2m + 4p states) | "full" (2N states)
+    # retained_modes = 8         # reduced: m retained undamped modes; static_orders = 2: p correction orders
     # piezo_thickness = 1e-3     # m, when not a variable
 
     [variables]                  # name = { lower, upper, initial (optional) }
@@ -62,6 +64,7 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxbeam.control.solver import SOLVERS
 from jaxbeam.design.file import load_design
 from jaxbeam.design.parameters import unit_of as _unit_of
 from jaxbeam.io.toml import check_keys, integer, number, read_toml
@@ -78,7 +81,8 @@ def unit_of(name: str, model: WingModel | None = None) -> str:
     return model.link_unit(name) if model is not None else _unit_of(name)
 
 
-_MODEL_KEYS = ("base", "design", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies", "model")
+_MODEL_KEYS = ("base", "design", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies", "model", "solver",
+               "retained_modes", "static_orders")
 
 
 def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None) -> WingModel:
@@ -91,7 +95,7 @@ def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None
         raise ValueError(f"[model] gives both base = {t['base']!r} and design = {t['design']!r}; give one")
     if "base" in t:
         kw["base"] = t["base"]
-    for k in ("n_terms", "n_frequencies", "n_plies"):
+    for k in ("n_terms", "n_frequencies", "n_plies", "retained_modes", "static_orders"):
         if k in t:
             kw[k] = integer("model", k, t[k])
     if "piezo" in t:
@@ -104,6 +108,10 @@ def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None
         if t["model"] not in MODELS:
             raise ValueError(f"[model] model = {t['model']!r} must be one of {sorted(MODELS)}")
         kw["model"] = t["model"]
+    if "solver" in t:
+        if t["solver"] not in SOLVERS:
+            raise ValueError(f"[model] solver = {t['solver']!r} must be one of {list(SOLVERS)}")
+        kw["solver"] = t["solver"]
     if links:
         kw["links"] = tuple(links.items())
     if "design" in t:
@@ -274,7 +282,7 @@ def parse_problem(data: dict, source: str = "<dict>", base_dir: Path | None = No
         if len(levels) != len(variables):
             raise ValueError(f"[grid] levels = {lv!r} needs one entry per variable ({len(variables)})")
     space = DesignSpace.create(variables, fixed)
-    problem = Problem(space, model.outputs, objective, constraints, target_tolerance=tol)
+    problem = Problem(space, model, objective, constraints, target_tolerance=tol)
     return ProblemConfig(problem, model, driver, levels, source)
 
 

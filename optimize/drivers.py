@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .callables import as_value
 from .space import DesignSpace
 
 
@@ -31,7 +32,8 @@ class Problem:
 
     Attributes:
         space: the design variables.
-        model: values (name → scalar) → outputs dict (e.g. ``WingModel(...).outputs``).
+        model: values (name → scalar) → outputs dict (e.g. a ``WingModel``; a bound method is turned into a
+            value-hashable :class:`~optimize.callables.Method`).
         objective: ``objective(outputs, values)`` → scalar, minimised.
         constraints: each ``c(outputs, values)`` → scalar g, feasible when g ≤ 0.
         penalty: weight of the quadratic constraint penalty for drivers without constraints.
@@ -46,6 +48,9 @@ class Problem:
     penalty: float = 1e3
     target_tolerance: float | None = None
     constraint_tol: float = 1e-6
+
+    def __post_init__(self):
+        object.__setattr__(self, "model", as_value(self.model))  # a value: compiled functions are found again
 
     def describe(self) -> str:
         lines = [self.objective.describe() if hasattr(self.objective, "describe") else repr(self.objective)]
@@ -107,40 +112,89 @@ class OptimizeResult:
 
 @lru_cache(maxsize=64)
 def compiled(problem: Problem):
-    """jit-compiled functions of the design vector x: objective, constraints, penalised objective, their
-    gradients, and the outputs."""
+    """The one compiled function of the scipy drivers and the reports: design vector x →
+    :class:`Evaluation` arrays (objective, penalised objective, constraints g, their Jacobians, and the
+    outputs), by ``jax.jacfwd`` (few variables) or ``jax.jacrev`` (few scalars) of the stacked scalars
+    [f, f + penalty Σ max(g, 0)², g₁ … g_c] with the outputs as auxiliary data. One trace and one XLA
+    compilation serve scipy's ``fun``/``jac``, the constraints and their Jacobian, the history and the report."""
     sp = problem.space
 
-    def outputs(x):
-        return problem.model(sp.values(x))
+    def scalars(x):
+        vals = sp.values(x)
+        out = problem.model(vals)
+        f = jnp.asarray(problem.objective(out, vals), jnp.float64)
+        g = (jnp.stack([jnp.asarray(c(out, vals), jnp.float64) for c in problem.constraints])
+             if problem.constraints else jnp.zeros((0,)))
+        pen = f + problem.penalty * jnp.sum(jax.nn.relu(g) ** 2)
+        s = jnp.concatenate([f[None], pen[None], g])
+        return s, (s, out)
 
-    def objective(x):
-        return problem.objective(outputs(x), sp.values(x))
+    n_scalars = 2 + len(problem.constraints)
+    jac = jax.jacfwd if sp.size <= n_scalars else jax.jacrev
 
-    def constraints(x):
-        if not problem.constraints:
-            return jnp.zeros((0,))
-        out, vals = outputs(x), sp.values(x)
-        return jnp.stack([jnp.asarray(c(out, vals)) for c in problem.constraints])
+    def value_and_jacobian(x):
+        J, (s, out) = jac(scalars, has_aux=True)(x)
+        return s, J, out
 
-    penalised = penalised_objective(problem)
-    return dict(
-        outputs=jax.jit(outputs),
-        objective=jax.jit(objective),
-        objective_and_grad=jax.jit(jax.value_and_grad(objective)),
-        constraints=jax.jit(constraints),
-        constraints_jac=jax.jit(jax.jacfwd(constraints)),
-        penalised_and_grad=jax.jit(jax.value_and_grad(penalised)),
-        penalised=jax.jit(penalised),
-    )
+    return jax.jit(value_and_jacobian)
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """One evaluation of a problem at a design vector x (numpy): ``objective``, ``penalised`` (objective +
+    quadratic constraint penalty), ``constraints`` g (feasible ≤ 0), their gradients ``d_objective``,
+    ``d_penalised`` (n,) and Jacobian ``d_constraints`` (c, n) with respect to x, and the model ``outputs``."""
+
+    objective: float
+    penalised: float
+    constraints: np.ndarray
+    d_objective: np.ndarray
+    d_penalised: np.ndarray
+    d_constraints: np.ndarray
+    outputs: dict
+
+    @property
+    def violation(self) -> float:
+        return float(np.max(np.maximum(self.constraints, 0.0))) if self.constraints.size else 0.0
+
+
+class Evaluator:
+    """Evaluations of a problem, remembered for the last ``size`` design vectors: scipy asks for the
+    objective, its gradient, the constraints and their Jacobian at the same x, and the history and the
+    report ask again; each distinct x is evaluated once (``evaluations`` counts them)."""
+
+    def __init__(self, problem: Problem, size: int = 32):
+        self.problem, self.size, self.evaluations = problem, size, 0
+        self._memo: dict[bytes, Evaluation] = {}
+
+    def __call__(self, x) -> Evaluation:
+        x = np.ascontiguousarray(x, np.float64)
+        key = x.tobytes()
+        hit = self._memo.pop(key, None)
+        if hit is None:
+            s, J, out = jax.device_get(compiled(self.problem)(x))
+            s, J = np.asarray(s), np.asarray(J)
+            hit = Evaluation(float(s[0]), float(s[1]), s[2:], J[0], J[1], J[2:],
+                             {k: np.asarray(v) for k, v in out.items()})
+            self.evaluations += 1
+            if len(self._memo) >= self.size:
+                self._memo.pop(next(iter(self._memo)))
+        self._memo[key] = hit  # most recent last
+        return hit
+
+
+@lru_cache(maxsize=64)
+def evaluator(problem: Problem) -> Evaluator:
+    """The shared :class:`Evaluator` of a problem (the driver's and the report's evaluations are one memo)."""
+    return Evaluator(problem)
 
 
 def _finish(problem, x, f0, converged, message, iterations, evaluations, history, driver, t0, starts=None):
-    fn = compiled(problem)
     x = np.asarray(x, np.float64)
-    g = np.asarray(fn["constraints"](x))
-    violation = float(np.max(np.maximum(g, 0.0))) if g.size else 0.0
-    outputs = jax.tree.map(np.asarray, fn["outputs"](x))
+    e = evaluator(problem)(x)
+    g = e.constraints
+    violation = e.violation
+    outputs = e.outputs
     residuals = None
     ok = bool(converged)
     msgs = [message]
@@ -161,7 +215,7 @@ def _finish(problem, x, f0, converged, message, iterations, evaluations, history
         else:
             msgs.append(f"targets met to {worst:.2g} relative")
     return OptimizeResult(
-        design=problem.space.as_dict(x), x=x, objective=float(fn["objective"](x)), initial_objective=float(f0),
+        design=problem.space.as_dict(x), x=x, objective=e.objective, initial_objective=float(f0),
         success=ok, message="; ".join(msgs), iterations=int(iterations), evaluations=int(evaluations),
         history=[float(h) for h in history], constraint_violation=violation, residuals=residuals,
         starts=starts, outputs=outputs, driver=driver, wall_time_s=time.perf_counter() - t0,
@@ -197,33 +251,32 @@ def minimize_scipy(
         raise ValueError(f"method={method!r}: choose 'L-BFGS-B', 'SLSQP' or 'trust-constr'")
     t_start = time.perf_counter()
     sp = problem.space
-    fn = compiled(problem)
+    ev = evaluator(problem)
+    n_before = ev.evaluations
     lo, span = sp.lower, sp.upper - sp.lower
     x0 = sp.initial if x0 is None else sp.check(np.asarray(x0, np.float64))
     t0 = (x0 - lo) / span
-    f0 = float(fn["objective"](x0))
-    key = "penalised_and_grad" if method == "L-BFGS-B" else "objective_and_grad"
+    f0 = ev(sp.initial).objective
+    penalised = method == "L-BFGS-B"
     history: list[float] = []
-    nfev = [0]
+
+    def at(t):
+        return ev(lo + span * np.asarray(t, np.float64))
 
     def fun(t):
-        nfev[0] += 1
-        v, g = fn[key](lo + span * t)
-        return float(v), np.asarray(g) * span
+        e = at(t)
+        return (e.penalised, e.d_penalised * span) if penalised else (e.objective, e.d_objective * span)
 
     def callback(*args):
         t = args[0] if not hasattr(args[0], "x") else args[0].x
-        history.append(float(fn["objective"](lo + span * np.asarray(t))))
+        history.append(at(t).objective)  # scipy evaluated its iterate: a memo hit, no extra evaluation
         if verbose and len(history) % 10 == 0:
             _progress(verbose, f"  {method} iteration {len(history)}: objective {history[-1]:.8g}")
 
     constraints = ()
     if problem.constraints and method != "L-BFGS-B":
         constraints = NonlinearConstraint(
-            lambda t: np.asarray(fn["constraints"](lo + span * t)),
-            -np.inf,
-            0.0,
-            jac=lambda t: np.asarray(fn["constraints_jac"](lo + span * t)) * span[None, :],
+            lambda t: at(t).constraints, -np.inf, 0.0, jac=lambda t: at(t).d_constraints * span[None, :],
         )
     opts = {"maxiter": maxiter}
     res = minimize(
@@ -233,7 +286,7 @@ def minimize_scipy(
     x = lo + span * np.clip(res.x, 0.0, 1.0)
     return _finish(
         problem, x, f0, res.success, f"scipy {method}: {res.message}", res.get("nit", len(history)),
-        nfev[0], history, f"scipy.{method}", t_start,
+        ev.evaluations - n_before, history, f"scipy.{method}", t_start,
     )
 
 
@@ -262,13 +315,13 @@ def minimize_optax(
         raise ValueError(f"n_starts={n_starts!r} and steps={steps!r} must be >= 1")
     t_start = time.perf_counter()
     sp = problem.space
-    fn = compiled(problem)
+    ev = evaluator(problem)
     # starts in the central 90 % of every range: near a bound the sigmoid saturates, gradients in u vanish
     # and L-BFGS's first (normalised) step can land where its first curvature pair is negative
     x_starts = sp.lower + (sp.upper - sp.lower) * (0.05 + 0.9 * (sp.latin_hypercube(n_starts, seed=seed) - sp.lower) / (sp.upper - sp.lower))
     if include_initial:
         x_starts[0] = sp.initial
-    f0 = float(fn["objective"](sp.initial))
+    f0 = ev(sp.initial).objective
     step, opt = _optax_step(problem, optimizer, learning_rate)
     u = jnp.asarray(np.stack([np.asarray(sp.encode(x)) for x in x_starts]))
     # strip weak types from the initial state so the first step's output state has the same avals
@@ -287,9 +340,10 @@ def minimize_optax(
             break
         prev = v
     xs = np.asarray(jax.vmap(sp.decode)(u))
-    objs = np.array([float(fn["penalised"](x)) for x in xs])
+    ends = [ev(x) for x in xs]
+    objs = np.array([e.penalised for e in ends])
     best = int(np.argmin(objs))
-    starts = [{"x": xs[k].tolist(), "objective": float(fn["objective"](xs[k])), "penalised": float(objs[k]),
+    starts = [{"x": xs[k].tolist(), "objective": ends[k].objective, "penalised": float(objs[k]),
                "iterations": it, "evaluations": it} for k in range(n_starts)]
     msg = f"optax {optimizer}: {'converged' if converged else 'reached the step limit'} after {it} steps, best of {n_starts} starts"
     return _finish(problem, xs[best], f0, converged, msg, it, it * n_starts, history, f"optax.{optimizer}", t_start, starts)

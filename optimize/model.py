@@ -17,6 +17,16 @@ of the adaptive beam at zero gain when ``piezo``) and ``mass`` [kg] (b1·L, host
 ``mode_vectors`` (the M-orthonormal Galerkin coordinates of those modes, for mode tracking along sweeps).
 With ``piezo`` also ``damping`` (ξ, eq 4.45), ``damped_frequencies`` [rad/s] of the ``n_frequencies`` lowest
 closed-loop modes and ``max_real_part`` [1/s] (> 0: unstable).
+
+**Solver.** The closed loop is solved by the reduced model of :mod:`jaxbeam.control.reduced` by default
+(``solver = "reduced"``: the m lowest undamped modes plus p static-correction orders, 2m + 4p states instead
+of 2N; the benchmark's path), or by the full 2N-state reference (``solver = "full"``). Accuracy at the
+user paths' n_terms is tested against the full solution (tests/test_user_path.py, docs/theory.md §8).
+``max_real_part`` of the reduced model is taken over its 2m + 4p eigenvalues: a divergence (static)
+instability is reproduced exactly (the static-correction basis spans K⁻¹F, so the reduced static tip
+flexibility equals the full one), and with dissipative feedback (K_v·C ≥ 0 on both channels) no truncated
+mode can be destabilised (the feedback only removes energy), so the reduced and full stability decisions
+agree there; for anti-dissipative feedback on one channel only, use ``solver = "full"``.
 """
 
 from __future__ import annotations
@@ -30,10 +40,14 @@ import jax
 import jaxbeam
 from jaxbeam.cases.examples import EXAMPLES, N_PLIES
 from jaxbeam.control.closed_loop import adaptive_system, closed_loop_of_system
+from jaxbeam.control.reduced import DEFAULT_N_MODES, DEFAULT_N_STATIC, modal_inputs, reduced_closed_loop_of_modes
+from jaxbeam.control.solver import Solver
 from jaxbeam.design.file import example_raw, parse_design
 from jaxbeam.design.parameters import apply, check_names, parameters, unit_of
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation, warn_dropped
+from jaxbeam.structure.galerkin import get_model
 from jaxbeam.structure.materials import get_material
+from jaxbeam.structure.piezo import adaptive_beam
 
 
 @functools.lru_cache(maxsize=64)
@@ -73,6 +87,14 @@ class WingModel:
         source: where the design came from (for messages and reports).
         model: Galerkin model name; default the design's ``[analysis]`` model, else ``"shearable"``.
         links: ``((name, ((member, coefficient), …)), …)`` linked variables.
+        solver: closed-loop solver with piezo, ``"reduced"`` or ``"full"`` (see the module docstring); default
+            the design's ``[analysis] solver``, else ``"reduced"``.
+        retained_modes, static_orders: the reduced model's m and p; default m = max(8, n_frequencies + 4
+            rounded up to even) (even: the diamond's double pairs stay together), p = 2.
+
+    A model is a value (hashable, picklable, equal to its unpickled copy) and is called as
+    ``model(values)`` (:meth:`outputs`): pass the model itself, not the bound method, to sweeps and problems,
+    so compiled functions are found again in worker processes.
     """
 
     base: str | None = None
@@ -86,9 +108,18 @@ class WingModel:
     source: str = ""
     model: str | None = None
     links: tuple = ()
+    solver: str | None = None
+    retained_modes: int | None = None
+    static_orders: int | None = None
 
     def __post_init__(self):
         set_ = functools.partial(object.__setattr__, self)
+        if self.design is not None and self.base is not None:  # dataclasses.replace of a base model
+            derived = canonical(example_raw(self.base, 0.0, n_plies=self.n_plies, material=self.material,
+                                            piezo=bool(self.piezo), piezo_thickness=self.piezo_thickness))
+            if self.design != derived:
+                raise ValueError(f"give a base design ({self.base!r}) or a design file, not both")
+            set_("design", None)
         if self.design is None:
             base = "diamond-wing" if self.base is None else self.base
             if base not in EXAMPLES:
@@ -120,9 +151,41 @@ class WingModel:
         Discretisation(self.model, self.n_terms)  # validates both
         if self.n_frequencies < 1:
             raise ValueError(f"n_frequencies={self.n_frequencies!r} must be >= 1")
+        self._check_solver()
         set_("links", tuple((str(n), tuple((str(m), float(c)) for m, c in members)) for n, members in self.links))
         self._check_links()
         _warn_dropped(self.design, self.source, self.model)
+
+    def _check_solver(self) -> None:
+        set_ = functools.partial(object.__setattr__, self)
+        if self.solver is None:
+            chosen = self._design().solver or Solver()
+            set_("solver", chosen.name)
+            if self.retained_modes is None and self.static_orders is None and chosen.name == "reduced":
+                set_("retained_modes", chosen.retained_modes)
+                set_("static_orders", chosen.static_orders)
+        Solver(self.solver, self.retained_modes, self.static_orders)  # validates
+        if self.solver == "full":
+            return
+        k = self.n_frequencies
+        if self.retained_modes is None:
+            set_("retained_modes", max(DEFAULT_N_MODES, 2 * ((k + 5) // 2)))
+        if self.static_orders is None:
+            set_("static_orders", DEFAULT_N_STATIC)
+        m, p = self.retained_modes, self.static_orders
+        if k > m:
+            raise ValueError(f"n_frequencies={k} exceeds retained_modes={m}: the reduced model resolves only modes "
+                             "well below its truncation")
+        if self.piezo:
+            n = len(get_model(self.model).fields) * self.n_terms
+            if m + 2 * p > n:
+                raise ValueError(f"retained_modes + 2 static_orders = {m + 2 * p} exceeds the {n} degrees of freedom "
+                                 f"of the {self.model} model at n_terms = {self.n_terms}; raise n_terms or use "
+                                 "solver = 'full'")
+
+    def __call__(self, values: dict) -> dict[str, jax.Array]:
+        """:meth:`outputs` (the model as a value-hashable callable)."""
+        return self.outputs(values)
 
     @classmethod
     def from_design(cls, design, **kw) -> WingModel:
@@ -135,6 +198,11 @@ class WingModel:
     @property
     def discretisation(self) -> Discretisation:
         return Discretisation(self.model, self.n_terms)
+
+    @property
+    def solver_choice(self) -> Solver:
+        """The closed-loop solver as a :class:`~jaxbeam.control.solver.Solver` (what ``optimum.toml`` records)."""
+        return Solver(self.solver, self.retained_modes, self.static_orders)
 
     # --- variables ----------------------------------------------------------------------------------
 
@@ -211,11 +279,19 @@ class WingModel:
             m = jaxbeam.modes(b, n_terms=self.n_terms, model=self.model)
             return {"frequencies": m.frequencies[:k], "mass": b.section().b[0] * b.length,
                     "mode_vectors": m.vectors[:, :k]}
-        sys = adaptive_system(b, layout, n_terms=self.n_terms, model=self.model)  # one section for M, K, C, mass
-        cl = closed_loop_of_system(sys, g, k)
+        if self.solver == "reduced":
+            lam, B, c = modal_inputs(b, layout, n_terms=self.n_terms, model=self.model)
+            cl = reduced_closed_loop_of_modes(lam, B, c, g, n_modes=self.retained_modes, n_keep=k,
+                                              n_static=self.static_orders)
+            ab = adaptive_beam(b, layout)
+            mass = ab.section().b[0] * ab.length  # the same section as modal_inputs' (one evaluation after CSE)
+        else:
+            sys = adaptive_system(b, layout, n_terms=self.n_terms, model=self.model)  # one section for M, K, C, mass
+            cl = closed_loop_of_system(sys, g, k)
+            mass = sys.mass
         return {
             "frequencies": cl.open_loop_frequencies[:k],
-            "mass": sys.mass,
+            "mass": mass,
             "damping": cl.damping,
             "damped_frequencies": cl.damped_frequencies,
             "max_real_part": cl.max_real_part,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -20,19 +22,13 @@ def _describe(model, values: dict, names) -> str:
     return ", ".join(f"{n} = {float(values[n]):.4g} {model.link_unit(n)}".rstrip() for n in names)
 
 
-def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n: int = 60, names=None):
-    """First damping factors against K_v (both channels) at the given design; ``names``: the design
-    variables to state in the title (default all of ``values``)."""
-    import jax
-    import jax.numpy as jnp
-
+def plot_damping_vs_kv(path, model, values: dict, kvs, xi, names=None):
+    """First damping factors ``xi`` (n, modes) against K_v ``kvs`` (n,) s (both channels) at the design
+    ``values`` (computed by :func:`optimize.report.damping_vs_kv`); ``names``: the design variables to state
+    in the title (default all of ``values``)."""
     plt = _plt()
     kv_opt = next((float(values[k]) for k in ("kv", "kv_flap", "kv_chord") if k in values), None)
-    kv_max = kv_max or max(3.0 * (kv_opt or 0.1), 0.2)
-    kvs = np.linspace(0.0, kv_max, n)
-    base = {k: v for k, v in values.items() if not k.startswith("kv")}
-    f = jax.jit(jax.vmap(lambda kv: model.outputs({**base, "kv": kv})["damping"]))
-    xi = np.asarray(f(jnp.asarray(kvs)))
+    xi = np.asarray(xi)
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     for j in range(min(xi.shape[1], 4)):
         ax.plot(kvs, xi[:, j], label=f"mode {j + 1}")
@@ -49,20 +45,45 @@ def plot_damping_vs_kv(path, model, values: dict, kv_max: float | None = None, n
     plt.close(fig)
 
 
+@functools.lru_cache(maxsize=8)
+def _impulse_function(model, t_end: float, n: int):
+    """jit(vmap(values → tip flapwise deflection after a unit tip impulse under velocity feedback)): the whole
+    path — design, structure, closed-loop eigensystem, response — compiled once for all designs."""
+    import jax
+
+    from jaxbeam.control.response import impulse_response
+    from jaxbeam.structure.assembled import structure_of
+
+    t = np.linspace(0.0, t_end, n)
+
+    def one(values):
+        beam, layout, g = model.parts(values)
+        s = structure_of(beam, layout, model.discretisation)
+        return impulse_response(s, t, law="velocity", g=g, direction="flap").tip_deflection
+
+    return t, jax.jit(jax.vmap(one))
+
+
+def impulse_histories(model, designs: list[dict], t_end: float = 0.3, n: int = 1500):
+    """(t (n,) s, tip flapwise deflections (len(designs), n) m) after a unit tip impulse (1 N s) under each
+    design's velocity feedback (the full closed-loop eigensystem, :mod:`jaxbeam.control.response`)."""
+    import jax.numpy as jnp
+
+    t, f = _impulse_function(model, float(t_end), int(n))
+    keys = sorted(designs[0])
+    stacked = {k: jnp.asarray([float(d[k]) for d in designs]) for k in keys}
+    return t, np.asarray(f(stacked))
+
+
 def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: float = 0.3, n: int = 1500,
                               names=None):
     """Tip flapwise deflection after a unit tip impulse (1 N s), initial vs optimised design, under
     their velocity feedback; ``names``: the design variables to state in the legend."""
-    from jaxbeam.control.response import impulse_response
-
     plt = _plt()
+    t, w = impulse_histories(model, [before, after], t_end, n)
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    t = np.linspace(0.0, t_end, n)
-    for label, vals in (("initial", before), ("optimised", after)):
-        beam, layout, g = model.beam(vals), model.layout(vals), model.gains(vals)
-        r = impulse_response(beam, layout, t, law="velocity", g=g, direction="flap", n_terms=model.n_terms,
-                             model=model.model)
-        ax.plot(t, np.asarray(r.tip_deflection), label=f"{label}: {_describe(model, vals, names)}")
+    for label, vals, wk in (("initial", before, w[0]), ("optimised", after, w[1])):
+        ax.plot(t, wk, label=f"{label}: {_describe(model, vals, names)}")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("tip flapwise deflection [m]")
     ax.set_title("unit tip impulse response")

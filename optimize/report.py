@@ -8,16 +8,14 @@ damping factor against K_v at the optimum and the tip impulse response before an
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 
-from .drivers import OptimizeResult, Problem, compiled
-
-
-def jax_to_np(tree) -> dict:
-    return {k: np.asarray(v) for k, v in tree.items()}
+from .callables import unwrap
+from .drivers import OptimizeResult, Problem, evaluator
 
 
 def physical_objective(problem: Problem, value: float) -> tuple[float, str, str]:
@@ -29,28 +27,54 @@ def physical_objective(problem: Problem, value: float) -> tuple[float, str, str]
     return float(value), "minimize", o.describe() if hasattr(o, "describe") else repr(o)
 
 
-def grid_objective(problem: Problem, levels, workers: int = 1, progress: bool = False):
-    """Brute-force map: the objective (and feasibility) on a full-factorial grid of the design space."""
-    from .sweep import SweepSpec, evaluate
+#: designs per compiled batch of the grid map and the damping-vs-K_v curve (one compiled function serves both)
+GRID_CHUNK = 256
+
+
+def grid_spec(problem: Problem):
+    """The sweep of the problem's own variables behind the objective map and the damping-vs-K_v curve:
+    outputs ``objective``, ``violation`` (max(g, 0) over the constraints) and, with piezo, ``damping``; one
+    chunk size, so one compiled function (in this process or each worker) serves every use."""
+    from .sweep import SweepSpec
 
     sp = problem.space
-    pts, axes = sp.grid(levels)
-    spec = SweepSpec(_GridObjective(problem), sp.names, ("objective", "violation"), tuple(sp.fixed), chunk=256)
-    out = evaluate(spec, pts, workers=workers, progress=progress)
+    keys = ("objective", "violation") + (("damping",) if getattr(unwrap(problem.model), "piezo", False) else ())
+    return SweepSpec(GridObjective(problem), sp.names, keys, tuple(sp.fixed), chunk=GRID_CHUNK)
+
+
+def grid_objective(problem: Problem, levels, workers: int = 1, progress: bool = False, stats: dict | None = None):
+    """Brute-force map: the objective (and feasibility) on a full-factorial grid of the design space."""
+    from .sweep import evaluate
+
+    pts, axes = problem.space.grid(levels)
+    out = evaluate(grid_spec(problem), pts, workers=workers, progress=progress, stats=stats)
     return pts, axes, out["objective"], out["violation"]
 
 
-class _GridObjective:
-    """Picklable callable: values → {objective, violation} for a problem (used by grid sweeps)."""
+def damping_vs_kv(problem: Problem, values: dict, kv_max: float | None = None, n: int = 60):
+    """(K_v grid (n,) s, damping factors (n, n_frequencies)) at ``values`` with K_v swept on both channels,
+    up to ``kv_max`` (default 3× the design's K_v, at least 0.2 s). Served by the grid's compiled function
+    when ``kv`` is a variable of the problem; otherwise by a sweep of ``kv`` alone (one more compilation)."""
+    from .sweep import SweepSpec, evaluate
 
-    def __init__(self, problem: Problem):
-        self.problem = problem
+    sp = problem.space
+    kv_opt = next((float(values[k]) for k in ("kv", "kv_flap", "kv_chord") if k in values), None)
+    kv_max = kv_max or max(3.0 * (kv_opt or 0.1), 0.2)
+    kvs = np.linspace(0.0, kv_max, n)
+    if "kv" in sp.names and not any(k in values for k in ("kv_flap", "kv_chord")):
+        pts = np.tile([float(values[name]) for name in sp.names], (n, 1))
+        pts[:, sp.names.index("kv")] = kvs
+        return kvs, evaluate(grid_spec(problem), pts)["damping"]
+    fixed = tuple((k, float(v)) for k, v in values.items() if not k.startswith("kv"))
+    spec = SweepSpec(problem.model, ("kv",), ("damping",), fixed, chunk=GRID_CHUNK)
+    return kvs, evaluate(spec, kvs[:, None])["damping"]
 
-    def __hash__(self):
-        return hash(self.problem)
 
-    def __eq__(self, other):
-        return isinstance(other, _GridObjective) and other.problem == self.problem
+@dataclasses.dataclass(frozen=True)
+class GridObjective:
+    """values → {objective, violation, damping (with piezo)} of a problem (a picklable value, for grid sweeps)."""
+
+    problem: Problem
 
     def __call__(self, values):
         import jax
@@ -60,7 +84,10 @@ class _GridObjective:
         out = p.model(values)
         f = p.objective(out, values)
         g = jnp.stack([jnp.asarray(c(out, values)) for c in p.constraints]) if p.constraints else jnp.zeros((1,))
-        return {"objective": f, "violation": jnp.max(jax.nn.relu(g))}
+        res = {"objective": f, "violation": jnp.max(jax.nn.relu(g))}
+        if "damping" in out:
+            res["damping"] = out["damping"]
+        return res
 
 
 def _json_default(o):
@@ -92,7 +119,7 @@ def write_report(
         "driver": result.driver,
         "constraint_violation": result.constraint_violation,
         "initial_design": problem.space.as_dict(problem.space.initial),
-        "initial_outputs": {k: v.tolist() for k, v in jax_to_np(compiled(problem)["outputs"](problem.space.initial)).items()},
+        "initial_outputs": {k: v.tolist() for k, v in evaluator(problem)(problem.space.initial).outputs.items()},
         "outputs": {k: np.asarray(v).tolist() for k, v in (result.outputs or {}).items()},
         "wall_time_s": result.wall_time_s,
     }
@@ -122,15 +149,15 @@ def write_report(
               + (f", {100 * gain / abs(obj0):+.1f} %" if obj0 else "") + ")",
               f"- {result.iterations} iterations, {result.evaluations} evaluations, driver {result.driver}, "
               f"{result.wall_time_s:.1f} s"]
-    fn = compiled(problem)
-    g0 = np.asarray(fn["constraints"](problem.space.initial))
+    e0 = evaluator(problem)(problem.space.initial)
+    g0 = e0.constraints
     if g0.size and np.max(g0) > problem.constraint_tol:
         lines += ["", "The initial design violates: " + "; ".join(
             c.describe() for c, g in zip(problem.constraints, g0) if g > problem.constraint_tol
         ) + " — the optimum is both better and feasible."]
     if grid is not None:
         lines += ["", "**Brute-force check.** " + grid["summary"]]
-    out0 = jax_to_np(fn["outputs"](problem.space.initial))
+    out0 = e0.outputs
     lines += ["", "Outputs at the initial design:", ""]
     lines += [f"- {k}: {np.array2string(np.asarray(v), precision=6)}" for k, v in out0.items()]
     if result.outputs:

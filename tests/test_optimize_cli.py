@@ -125,9 +125,9 @@ def test_default_problem_is_valid_and_documented():
     assert cfg.problem.space.names == ("ply_angle", "kv")
     assert cfg.driver.n_starts >= 8
     # the untailored start (hoop fibres) is below the frequency floor: the optimiser must stiffen the wing
-    from optimize.drivers import compiled
+    from optimize.drivers import evaluator
 
-    g0 = np.asarray(compiled(cfg.problem)["constraints"](cfg.problem.space.initial))
+    g0 = evaluator(cfg.problem)(cfg.problem.space.initial).constraints
     assert g0[0] > 0
 
 

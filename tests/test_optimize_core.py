@@ -1,6 +1,7 @@
 """optimize: design spaces, drivers (placement feasible/infeasible, multi-start, no recompilation),
 chunked and multi-process sweeps, sensitivities."""
 
+import dataclasses
 import subprocess
 import sys
 
@@ -101,13 +102,17 @@ def test_optax_multistart_agree_and_do_not_recompile():
 
 
 def test_scipy_steps_do_not_recompile():
+    """One compiled function serves fun, jac, constraints and history; a second start reuses it, and an
+    equal problem built anew (its model a new, equal WingModel) finds it too."""
     prob = placement(700.0)
-    o.minimize_scipy(prob, "SLSQP")
+    r = o.minimize_scipy(prob, "SLSQP")
     fn = compiled(prob)
-    sizes = {k: f._cache_size() for k, f in fn.items()}
+    assert fn._cache_size() == 1
     o.minimize_scipy(prob, "SLSQP", x0=np.array([20.0]))
-    assert {k: f._cache_size() for k, f in fn.items()} == sizes
-    assert all(v <= 1 for v in sizes.values())
+    assert fn._cache_size() == 1
+    again = o.Problem(SPACE1, dataclasses.replace(MODEL).outputs, o.FrequencyPlacement((0,), (700.0,)), target_tolerance=1e-4)
+    assert again == prob and compiled(again) is fn
+    assert r.evaluations >= 1 and len(r.history) == r.iterations
 
 
 @pytest.mark.slow  # long (> 7 s cold): CI runs it with the slow set

@@ -58,6 +58,7 @@ class Design:
     piezo: Any = None
     control: Any = None
     analysis: Any = None
+    solver: Any = None
 
     @property
     def shape(self) -> str:
@@ -128,12 +129,18 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
             piezo = control_design.parse_piezo(data["piezo"], materials)
         if "control" in data:
             control = control_design.parse_control(data["control"])
-    analysis = None
+    analysis = solver = None
     if "analysis" in data:
+        from jaxbeam.control.solver import SOLVER_KEYS, parse_solver
         from jaxbeam.structure.discretisation import parse_analysis
 
-        analysis = parse_analysis(data["analysis"])
-    return Design(beam=b, raw=data, materials=materials, source=source, piezo=piezo, control=control, analysis=analysis)
+        table = data["analysis"]
+        if isinstance(table, dict):
+            solver = parse_solver(table)
+            table = {k: v for k, v in table.items() if k not in SOLVER_KEYS}
+        analysis = parse_analysis(table)
+    return Design(beam=b, raw=data, materials=materials, source=source, piezo=piezo, control=control, analysis=analysis,
+                  solver=solver)
 
 
 def _n_walls(sec: dict) -> int | None:

@@ -341,7 +341,7 @@ def _points(design, values, parsed) -> jax.Array:
 # --- writing them back into a DESIGN.toml ------------------------------------------------------------------
 
 
-def design_table(design, values: Mapping[str, float], analysis=None) -> dict:
+def design_table(design, values: Mapping[str, float], analysis=None, solver=None) -> dict:
     """A complete DESIGN.toml dictionary of ``design`` with the named (concrete) ``values`` written in, and
     ``analysis`` (a :class:`~jaxbeam.structure.discretisation.Discretisation`) as its ``[analysis]`` table.
 
@@ -431,6 +431,8 @@ def design_table(design, values: Mapping[str, float], analysis=None) -> dict:
     if analysis is not None:
         raw["analysis"] = analysis.as_table()
         raw.get("control", {}).pop("n_terms", None)
+    if solver is not None:
+        raw.setdefault("analysis", {}).update(solver.as_table())
     return raw
 
 
