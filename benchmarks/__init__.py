@@ -7,6 +7,11 @@ smooth-min objective. Import :mod:`jaxbeam` first (float64 and the PJRT_NPROC gu
 Design vector x = (ply angle θ [deg], K_v [s], width [m], depth [m], span L [m], host wall thickness
 h [m]): a diamond (rhombus) mid-line, [θ]6 graphite-epoxy CUS walls (Table 3.1), two full-span outer 1 mm
 PZT-4 layers (flap and chord channels), velocity feedback K_v on both channels, K_p = 0.
+
+The **tailoring family** (:data:`TAILOR_VARIABLES`, ten variables, for the value-and-gradient comparison):
+the nominal 0.254 m × 0.254 m diamond with its own [θ_i]6 host lay-up and thickness h_i in each of the four
+walls (wall i from corner i to i + 1, corners (w/2, 0), (0, d/2), (−w/2, 0), (0, −d/2)), K_v and span L;
+x = (θ_1 … θ_4 [deg], h_1 … h_4 [m], K_v [s], L [m]).
 """
 
 from __future__ import annotations
@@ -48,47 +53,75 @@ PIEZO_THICKNESS = 1e-3
 N_KEEP = 3  # damping factors reported per design
 SMOOTH_MIN_TEMPERATURE = 0.01
 
+#: the tailoring family (module docstring): per-wall ply angles and thicknesses, K_v, span
+TAILOR_VARIABLES = tuple(f"ply_angle_{i}_deg" for i in range(1, 5)) + tuple(f"thickness_{i}_m" for i in range(1, 5)) + (
+    "kv_s", "length_m")
+TAILOR_BOUNDS = {
+    **{f"ply_angle_{i}_deg": BOUNDS["ply_angle_deg"] for i in range(1, 5)},
+    **{f"thickness_{i}_m": BOUNDS["thickness_m"] for i in range(1, 5)},
+    "kv_s": BOUNDS["kv_s"], "length_m": BOUNDS["length_m"],
+}
+TAILOR_WIDTH, TAILOR_DEPTH = float(NOMINAL[2]), float(NOMINAL[3])
+#: the nominal design of the tailoring family: the same beam as :data:`NOMINAL`
+TAILOR_NOMINAL = np.array([NOMINAL[0]] * 4 + [NOMINAL[5]] * 4 + [NOMINAL[1], NOMINAL[4]])
+
 LAYOUT = piezo_layout([piezo_layer("flap", PIEZO_THICKNESS, "PZT-4"), piezo_layer("chord", PIEZO_THICKNESS, "PZT-4")])
 
 
-def sample_designs(n: int, seed: int = 0, *, include_nominal: bool = True) -> np.ndarray:
-    """``n`` random designs (n, 6); K_v log-uniform, the rest uniform; row 0 the nominal diamond."""
+def sample_designs(n: int, seed: int = 0, *, include_nominal: bool = True, tailoring: bool = False) -> np.ndarray:
+    """``n`` random designs (n, 6), or (n, 10) of the tailoring family; K_v log-uniform, the rest uniform;
+    row 0 the nominal diamond."""
     rng = np.random.default_rng(seed)
+    names, bounds = (TAILOR_VARIABLES, TAILOR_BOUNDS) if tailoring else (VARIABLES, BOUNDS)
     cols = []
-    for name in VARIABLES:
-        lo, hi = BOUNDS[name]
+    for name in names:
+        lo, hi = bounds[name]
         if name == "kv_s":
             cols.append(np.exp(rng.uniform(np.log(lo), np.log(hi), n)))
         else:
             cols.append(rng.uniform(lo, hi, n))
     X = np.stack(cols, axis=1)
     if include_nominal and n > 0:
-        X[0] = NOMINAL
+        X[0] = TAILOR_NOMINAL if tailoring else NOMINAL
     return X
+
+
+def _diamond(width, depth):
+    w, d = 0.5 * width, 0.5 * depth
+    z = jnp.zeros_like(w)
+    return jnp.stack([jnp.stack([w, z]), jnp.stack([z, d]), jnp.stack([-w, z]), jnp.stack([z, -d])])
+
+
+def _gains(kv):
+    return Gains(kp=jnp.zeros(2), kv=jnp.stack([kv, kv]))
 
 
 def design(x):
     """(beam, gains) of one design vector (traceable)."""
     theta, kv, width, depth, length, h = (x[i] for i in range(6))
     lam = uniform_laminate(theta, h, GRAPHITE_EPOXY_TABLE_3_1)
-    w, d = 0.5 * width, 0.5 * depth
-    z = jnp.zeros_like(w)
-    pts = jnp.stack([jnp.stack([w, z]), jnp.stack([z, d]), jnp.stack([-w, z]), jnp.stack([z, -d])])
-    beam = Beam(points=pts, walls=lam, length=length)
-    return beam, Gains(kp=jnp.zeros(2), kv=jnp.stack([kv, kv]))
+    beam = Beam(points=_diamond(width, depth), walls=lam, length=length)
+    return beam, _gains(kv)
 
 
-def forward_one(x, n_terms: int, n_modes: int, n_static: int):
+def tailoring_design(x):
+    """(beam, gains) of one tailoring-family design vector (traceable): one laminate per wall."""
+    walls = tuple(uniform_laminate(x[i], x[4 + i], GRAPHITE_EPOXY_TABLE_3_1) for i in range(4))
+    pts = _diamond(jnp.asarray(TAILOR_WIDTH), jnp.asarray(TAILOR_DEPTH))
+    return Beam(points=pts, walls=walls, length=x[9]), _gains(x[8])
+
+
+def forward_one(x, n_terms: int, n_modes: int, n_static: int, family=design):
     """Reduced closed loop: damping factors of the N_KEEP lowest modes, (N_KEEP,)."""
-    beam, g = design(x)
+    beam, g = family(x)
     lam, B, c = modal_inputs(beam, LAYOUT, n_terms=n_terms)
     return reduced_closed_loop_of_modes(lam, B, c, g, n_modes=n_modes, n_keep=N_KEEP, n_static=n_static).damping
 
 
-def full_one(x, n_terms: int):
+def full_one(x, n_terms: int, family=design):
     """Full 2N-state reference (:func:`jaxbeam.control.closed_loop.closed_loop_of_system` on jaxbeam's own
     :func:`~jaxbeam.control.closed_loop.adaptive_system`)."""
-    beam, g = design(x)
+    beam, g = family(x)
     sys = adaptive_system(beam, LAYOUT, n_terms=n_terms)
     return closed_loop_of_system(sys, g, N_KEEP).damping
 
@@ -98,9 +131,9 @@ def smooth_min(v, tau=SMOOTH_MIN_TEMPERATURE):
     return -tau * jax.scipy.special.logsumexp(-v / tau)
 
 
-def objective_one(x, n_terms: int, n_modes: int, n_static: int):
+def objective_one(x, n_terms: int, n_modes: int, n_static: int, family=design):
     """Smooth minimum of the first two damping factors (to maximise)."""
-    return smooth_min(forward_one(x, n_terms, n_modes, n_static)[:2])
+    return smooth_min(forward_one(x, n_terms, n_modes, n_static, family)[:2])
 
 
 def matrices_one(x, n_terms: int):
@@ -153,4 +186,9 @@ def make_functions(n_terms: int, n_modes: int, n_static: int) -> dict:
         "undamped": batched(lambda x: modal_inputs(design(x)[0], LAYOUT, n_terms=n_terms)),
         "state_matrix": batched(lambda x: _reduced_state_matrix(x, n_terms, n_modes, n_static)),
         "small_eigvals": batched(jnp.linalg.eigvals),
+        # the tailoring family (ten variables, one laminate per wall): forward, value + gradient, full
+        "tailor_forward": batched(lambda x: forward_one(x, n_terms, n_modes, n_static, tailoring_design)),
+        "tailor_grad": batched(jax.value_and_grad(lambda x: objective_one(x, n_terms, n_modes, n_static,
+                                                                          tailoring_design))),
+        "tailor_full": batched(lambda x: full_one(x, n_terms, tailoring_design)),
     }

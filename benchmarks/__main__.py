@@ -3,8 +3,16 @@
 Measures, in one process (plus two worker processes for the all-core figures), on the same random designs
 (:func:`benchmarks.sample_designs`), float64:
 
-* baseline — :mod:`benchmarks.baseline_numpy`, a Python loop per design (numpy/scipy, full 2N-state
+* naive baseline — :mod:`benchmarks.baseline_numpy`, a Python loop per design (numpy/scipy, full 2N-state
   ``scipy.linalg.eig``), single process; cross-checked against jaxbeam's full solution;
+* competent peer — :mod:`benchmarks.peer_numpy`: the same reduced model as jaxbeam's forward path, written
+  the way a scipy user would (assembly vectorised over designs, then per design ``scipy.linalg.eigh(K, M,
+  subset_by_index=…)``, ``cho_factor``/``cho_solve`` static corrections, the small state matrix's
+  ``eigvals``), in one process and in two ``multiprocessing`` (spawn) processes; cross-checked against
+  jaxbeam's reduced forward to 1e-8;
+* value + gradient — the tailoring family (ten variables: per-wall ply angles and thicknesses, K_v, span;
+  :data:`benchmarks.TAILOR_VARIABLES`): jaxbeam's ``jax.value_and_grad`` (vmap) against the peer's central
+  differences (2n + 1 peer evaluations per design), both single process; values and gradients cross-checked;
 * forward — design → a_ij, b_i → M, K, K_c → reduced closed loop (:mod:`jaxbeam.control.reduced`) → damping of
   the 3 lowest modes, jit + vmap (batches above 1024 in chunks of 1024, forward and bound alike), batches 1, 64, 1024, 8192;
 * full — the same with jaxbeam's full 2N-state ``eigvals`` (:func:`jaxbeam.control.closed_loop.closed_loop_of_system`);
@@ -46,7 +54,7 @@ import benchmarks as bm  # noqa: E402  (imports jaxbeam first)
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
-from benchmarks import baseline_numpy  # noqa: E402
+from benchmarks import baseline_numpy, peer_numpy, user_path  # noqa: E402
 from optimize._worker import read_message, write_message  # noqa: E402  (the sweep workers' framing)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -56,13 +64,15 @@ FULL = dict(
     quick=False, batches=(1, 64, 1024, 8192), scan=(6, 8, 10, 12, 14), scan_batch=1024, conv_designs=128,
     baseline_designs=300, reps=5, full_batch=1024, grad_batches=(1024,), two_proc_batches=(1024, 8192),
     two_proc_grad_batches=(1024,), sweep_n=1_000_000, sweep_chunk=1024, converged_tol=1e-7,
+    peer_designs=1024, peer_reps=5, tailor_batch=1024, fd_designs=128,
 )
-#: --quick: one size of everything and no gradient (its compile alone exceeds the tests' time budget on
-#: the shared host); exercises every other code path, workers and sweep included
+#: --quick: one size of everything and no six-variable gradient (its compile alone exceeds the tests' time
+#: budget on the shared host); exercises every other code path — workers, sweep, the peer on two processes,
+#: the tailoring family's value + gradient (batch 16) against the peer's central differences — at small sizes
 QUICK = dict(
     quick=True, batches=(64,), scan=(6,), scan_batch=64, conv_designs=8, baseline_designs=8, reps=2,
     full_batch=64, grad_batches=(), two_proc_batches=(64,), two_proc_grad_batches=(), sweep_n=2048,
-    sweep_chunk=None, converged_tol=1e-5,
+    sweep_chunk=None, converged_tol=1e-5, peer_designs=64, peer_reps=2, tailor_batch=16, fd_designs=8,
 )
 #: reduced-solver settings: retained modes m, static-correction orders p (2m + 4p states). For the 3
 #: reported modes (4, 3) — 20 states — was as accurate as (8, 2) — 24 — to within 3e-8 on 6144 designs
@@ -70,6 +80,25 @@ QUICK = dict(
 N_MODES, N_STATIC = 4, 3
 WORKERS = 2
 CROSSCHECK_TOL = 1e-8
+#: central-difference step of the peer's gradient, relative to max(|x_i|, 10 % of the variable's range)
+#: (:func:`benchmarks.peer_numpy.fd_steps`): on 64 random tailoring designs the FD error against jaxbeam's
+#: reverse-mode gradient was 1.5e-6 max at 1e-4 and 1.6e-5 at 1e-5 (round-off), so 1e-4
+FD_REL = 1e-4
+#: FD and reverse-mode gradients agree when max_i |Δg_i s_i| / max_i |g_i s_i| (s_i = each variable's step
+#: scale) is below this. The objective has kinks where an electrode-polarity boundary (σ = sign of the
+#: coordinate from the pole) passes a corner — every symmetric diamond, e.g. the nominal one, where the
+#: one-sided derivatives w.r.t. one wall's thickness differed by 12 % when this was written (the run
+#: measures them again) — so the check uses random designs, asserts the median and reports the designs
+#: beyond the tolerance rather than failing on a rare FD step across such a kink.
+GRAD_TOL = 1e-5
+#: the targets of issue 11 item 6, checked (not asserted) in the report: (key, comparison, threshold)
+TARGETS = (
+    ("forward_2p_over_peer_2p", ">=", 3.0),
+    ("value_grad_over_peer_fd", ">=", 15.0),
+    ("grad_over_forward", "<=", 2.0),
+    ("tailor_grad_over_forward", "<=", 2.0),
+    ("forward_over_bound", ">=", 0.75),
+)
 
 
 def log(*a):
@@ -347,6 +376,11 @@ def run(cfg: dict) -> dict:
     res["single"] = single
     res["compile_s_all"] = compile_s
 
+    # 3b. the competent numpy/scipy peer, and the value + gradient workload (tailoring family)
+    Bh = 1024 if 1024 in single else max(single)
+    peer_section(cfg, res, X, fns, nt)
+    value_grad_section(cfg, res, fns, nt)
+
     # recompilation: a new batch of the same size must reuse the compiled function
     B = cfg["full_batch"]
     Xn = jnp.asarray(bm.sample_designs(B, seed=12345, include_nominal=False))
@@ -457,9 +491,10 @@ def run(cfg: dict) -> dict:
     finally:
         workers.close()
     res["runner_peak_rss_mib"] = peak_rss_mib()
+    log("== user path (the CLI as users run it)")
+    res["user_path"] = user_path.run(quick=cfg["quick"], log=log)
 
-    # headline numbers: the largest batch ≥ 1024 (or the largest batch in quick mode)
-    Bh = 1024 if 1024 in single else max(single)
+    # headline numbers: batch 1024 (or the largest batch in quick mode)
     h = single[Bh]
     res.update(
         batch=Bh,
@@ -471,10 +506,126 @@ def run(cfg: dict) -> dict:
         compile_s_forward=compile_s.get(f"forward@{Bh}"), compile_s_grad=compile_s.get(f"grad@{Bh}"),
         forward_over_baseline=h["forward_designs_per_s"] / res["baseline_designs_per_s"],
         forward_over_bound=h["forward_over_bound"],
+        forward_over_peer=h["forward_designs_per_s"] / res["peer_designs_per_s"],
+        forward_2p_over_peer_2p=(two[Bh]["forward_designs_per_s"] / res["peer_2p_designs_per_s"]
+                                 if Bh in two else None),
+        forward_over_bound_large={B: row["forward_over_bound"] for B, row in single.items() if B >= 1024},
         elapsed_s=time.perf_counter() - t_start,
     )
+    res["targets"] = targets(res)
     res["machine"]["load_average_end"] = list(os.getloadavg())
     return res
+
+
+def peer_section(cfg: dict, res: dict, X, fns: dict, nt: int) -> None:
+    """The competent numpy/scipy peer (:mod:`benchmarks.peer_numpy`) on the six-variable designs: agreement
+    with jaxbeam's reduced forward (asserted), designs/s in one process and in two spawned processes."""
+    log("== competent numpy/scipy peer (reduced model)")
+    n = cfg["peer_designs"]
+    Xp = X[:n]
+    kw = dict(n_terms=nt, n_modes=N_MODES, n_static=N_STATIC)
+    peer = peer_numpy.damping(Xp, **kw)  # also warms the basis-integral cache
+    err = float(np.abs(peer - np.asarray(fns["forward"](jnp.asarray(Xp)))).max())
+    res["peer_vs_jaxbeam_max_abs"], res["peer_designs"] = err, n
+    if not err < CROSSCHECK_TOL:
+        raise AssertionError(f"numpy peer and jaxbeam's reduced forward disagree: max |Δξ| = {err:.3e} > {CROSSCHECK_TOL:g}")
+    tp = []
+    for _ in range(cfg["peer_reps"]):
+        t = time.perf_counter()
+        peer_numpy.damping(Xp, **kw)
+        tp.append(time.perf_counter() - t)
+    res["peer_designs_per_s"] = n / float(np.median(tp))
+    with peer_numpy.PeerPool(WORKERS) as pool:
+        peer_numpy.damping_parallel(pool, Xp, **kw)  # warm every worker's caches
+        walls, used = [], []
+        for _ in range(cfg["peer_reps"]):
+            out, wall, u = peer_numpy.damping_parallel(pool, Xp, **kw)
+            walls.append(wall)
+            used.append(u)
+    if not np.abs(out - peer).max() < 1e-12:  # the same code on other chunks of the same designs
+        raise AssertionError("the peer's two-process results differ from its single-process ones")
+    res["peer_2p_designs_per_s"] = n / float(np.median(walls))
+    res["peer_2p_processes_used"] = int(min(used))
+    log(f"  1 process {res['peer_designs_per_s']:.0f} designs/s, {WORKERS} processes "
+        f"{res['peer_2p_designs_per_s']:.0f} designs/s (used {min(used)}); agrees with jaxbeam forward to {err:.2e}")
+
+
+def value_grad_section(cfg: dict, res: dict, fns: dict, nt: int) -> None:
+    """Value + gradient of the smooth-min objective on the ten-variable tailoring family: jaxbeam's
+    ``value_and_grad`` (vmap, and its forward alone) against the peer's central differences, one process
+    each; values, forward damping and gradients cross-checked."""
+    log("== value + gradient, tailoring family (10 variables)")
+    B, nfd = cfg["tailor_batch"], cfg["fd_designs"]
+    Xt = bm.sample_designs(B, seed=21, tailoring=True, include_nominal=False)
+    x = jnp.asarray(Xt)
+    cs = res["compile_s_all"]
+    c_g, c_f = first_call(fns["tailor_grad"], x), first_call(fns["tailor_forward"], x)
+    t = interleaved({"grad": (fns["tailor_grad"], (x,)), "forward": (fns["tailor_forward"], (x,))}, cfg["reps"])
+    cs[f"tailor_grad@{B}"], cs[f"tailor_forward@{B}"] = max(0.0, c_g - t["grad"]), max(0.0, c_f - t["forward"])
+    val, grad = (np.asarray(a) for a in fns["tailor_grad"](x))
+    fwd = np.asarray(fns["tailor_forward"](x))
+    full = np.asarray(fns["tailor_full"](x))
+    kw = dict(family=peer_numpy.ten_variable, n_terms=nt, n_modes=N_MODES, n_static=N_STATIC)
+    # the peer's forward on the same designs (its ten_variable diamond must be benchmarks' one)
+    err_fwd = float(np.abs(peer_numpy.damping(Xt, **kw) - fwd).max())
+    if not err_fwd < CROSSCHECK_TOL:
+        raise AssertionError(f"numpy peer and jaxbeam disagree on the tailoring family: max |Δξ| = {err_fwd:.3e}")
+    bounds = [bm.TAILOR_BOUNDS[k] for k in bm.TAILOR_VARIABLES]
+    Xf = Xt[:nfd]
+    steps = peer_numpy.fd_steps(Xf, bounds, FD_REL)
+    tf = []
+    for _ in range(cfg["peer_reps"]):
+        tt = time.perf_counter()
+        fv, fg = peer_numpy.fd_value_and_grad(Xf, steps, **kw)
+        tf.append(time.perf_counter() - tt)
+    err_val = float(np.abs(fv - val[:nfd]).max())
+    if not err_val < CROSSCHECK_TOL:
+        raise AssertionError(f"numpy peer and jaxbeam objectives disagree: max |Δf| = {err_val:.3e}")
+    scale = steps / FD_REL
+    gerr = np.abs((fg - grad[:nfd]) * scale).max(axis=1) / np.abs(grad[:nfd] * scale).max(axis=1)
+    if not np.median(gerr) < GRAD_TOL:
+        raise AssertionError(f"central differences and jaxbeam's gradient disagree: median relative error "
+                             f"{np.median(gerr):.2e} > {GRAD_TOL:g}")
+    # the kink at a symmetric diamond: one-sided derivatives w.r.t. the first wall's thickness (peer)
+    k = bm.TAILOR_VARIABLES.index("thickness_1_m")
+    x0 = bm.TAILOR_NOMINAL
+    hk = 1e-7 * x0[k]
+    f0, fp, fm = peer_numpy.objective(x0 + np.outer([0.0, 1.0, -1.0], np.eye(len(x0))[k] * hk), **kw)
+    d = Xt.shape[1]
+    vg = dict(
+        nominal_one_sided_dthickness1=[float((fp - f0) / hk), float((f0 - fm) / hk)],
+        n_variables=d, batch=B, fd_designs=nfd, fd_evaluations_per_design=2 * d + 1, fd_rel_step=FD_REL,
+        jax_value_grad_designs_per_s=B / t["grad"], jax_forward_designs_per_s=B / t["forward"],
+        peer_fd_designs_per_s=nfd / float(np.median(tf)),
+        peer_vs_jaxbeam_forward_max_abs=err_fwd, value_max_abs=err_val,
+        grad_rel_err_max=float(gerr.max()), grad_rel_err_median=float(np.median(gerr)),
+        grad_designs_beyond_tol=int((gerr >= GRAD_TOL).sum()), grad_tol=GRAD_TOL,
+        reduced_vs_full_max_abs=float(np.abs(fwd - full).max()),
+        compile_s_grad=cs[f"tailor_grad@{B}"], compile_s_forward=cs[f"tailor_forward@{B}"],
+    )
+    vg["grad_over_forward"] = t["grad"] / t["forward"]
+    vg["value_grad_over_peer_fd"] = vg["jax_value_grad_designs_per_s"] / vg["peer_fd_designs_per_s"]
+    res["value_grad"] = vg
+    res["tailor_grad_over_forward"] = vg["grad_over_forward"]
+    res["value_grad_over_peer_fd"] = vg["value_grad_over_peer_fd"]
+    log(f"  jaxbeam value+grad {vg['jax_value_grad_designs_per_s']:.0f}/s (forward {vg['jax_forward_designs_per_s']:.0f}/s), "
+        f"peer central differences {vg['peer_fd_designs_per_s']:.1f}/s: {vg['value_grad_over_peer_fd']:.1f}x; "
+        f"FD vs JAX gradient {vg['grad_rel_err_median']:.1e} median, {vg['grad_rel_err_max']:.1e} max")
+
+
+def targets(r: dict) -> list[dict]:
+    """Each target of :data:`TARGETS` with its measured value and whether it is met (None: not measured)."""
+    out = []
+    for key, op, thr in TARGETS:
+        if key == "forward_over_bound":  # every batch ≥ 1024 (the largest batch in quick mode)
+            vals = r.get("forward_over_bound_large") or {r["batch"]: r["forward_over_bound"]}
+            v = min(vals.values())
+            batches = sorted(vals)
+        else:
+            v, batches = r.get(key), None
+        met = None if v is None else bool(v >= thr if op == ">=" else v <= thr)
+        out.append(dict(key=key, op=op, target=thr, value=v, met=met, batches=batches))
+    return out
 
 
 # --- report ---------------------------------------------------------------------------------------------
@@ -482,6 +633,93 @@ def run(cfg: dict) -> dict:
 
 def _f(v, fmt="{:,.0f}"):
     return "–" if v is None else fmt.format(v)
+
+
+_TARGET_LABELS = {
+    "forward_2p_over_peer_2p": "jaxbeam forward / competent numpy/scipy peer, both on {w} processes (batch {B})",
+    "value_grad_over_peer_fd": "jaxbeam value + gradient (reverse mode, vmap) / the peer's central differences, "
+                               "{d} variables ({e} peer evaluations per design), 1 process each",
+    "grad_over_forward": "gradient / forward time, 6 variables (batch {B}, 1 process)",
+    "tailor_grad_over_forward": "gradient / forward time, {d} variables (batch {Bt}, 1 process)",
+    "forward_over_bound": "forward / bound, 1 process, lowest over batches {bs}",
+}
+
+
+def _targets_table(r: dict) -> str:
+    vg = r.get("value_grad") or {}
+    L = ["| comparison | measured | target | met |", "|---|---|---|---|"]
+    for t in r["targets"]:
+        key, v = t["key"], t["value"]
+        label = _TARGET_LABELS[key].format(
+            w=WORKERS, B=r["batch"], d=vg.get("n_variables", "–"), e=vg.get("fd_evaluations_per_design", "–"),
+            Bt=vg.get("batch", "–"), bs=", ".join(str(b) for b in (t["batches"] or [])))
+        if key == "forward_over_bound":
+            val, tgt = _f(v and 100 * v, "{:.0f} %"), f"{t['op'].replace('>=', '≥').replace('<=', '≤')} {100 * t['target']:.0f} %"
+        else:
+            val, tgt = _f(v, "{:.2f}×"), f"{t['op'].replace('>=', '≥').replace('<=', '≤')} {t['target']:g}×"
+        met = "–" if t["met"] is None else ("yes" if t["met"] else "**no**")
+        L.append(f"| {label} | {val} | {tgt} | {met} |")
+    if r["config"]["quick"]:
+        L.append("\n(`--quick`: small batches, so the ratios are not the benchmark's; the batch-≥-1024 rows use "
+                 "the largest quick batch.)")
+    return "\n".join(L)
+
+
+def _peer_section(r: dict) -> list[str]:
+    Bh, two = r["batch"], r.get("two_process", {})
+    t2 = two.get(Bh, {})
+    L = ["## The competent numpy/scipy peer\n"]
+    L.append("`benchmarks/peer_numpy.py` solves the same reduced model as jaxbeam's forward path "
+             f"(m = {r['n_modes']} retained modes + p = {r['n_static']} static-correction orders, "
+             f"{r['reduced_states']} states) on the naive baseline's independent numpy assembly, vectorised over "
+             "designs (chunks of 256); per design: `scipy.linalg.eigh(K, M, subset_by_index=[0, m], "
+             f"driver='{peer_numpy.EIGH_DRIVER}')` (the (m+1)-th mode only for the truncation frequency), "
+             "`scipy.linalg.cho_factor(K)` and p `cho_solve` orders K⁻¹F, (K⁻¹M)K⁻¹F, … with the Φ_m components "
+             "removed, a 2p×2p `scipy.linalg.eigh` Rayleigh–Ritz step, and `numpy.linalg.eigvals` of the "
+             f"{r['reduced_states']}-state balanced state matrix (`check_finite=False` throughout). Two "
+             "processes: a spawned `multiprocessing.Pool`, `OPENBLAS_NUM_THREADS=1`, half the designs each "
+             f"(started and warmed before timing; {r.get('peer_2p_processes_used', '–')} distinct processes did the work).\n")
+    L.append("| designs/s | 1 process | 2 processes |\n|---|---|---|")
+    L.append(f"| competent peer ({r['peer_designs']} designs) | {_f(r['peer_designs_per_s'])} | {_f(r['peer_2p_designs_per_s'])} |")
+    L.append(f"| jaxbeam forward (batch {Bh}) | {_f(r['forward_designs_per_s'])} | {_f(t2.get('forward_designs_per_s'))} |")
+    L.append(f"| jaxbeam / peer | {r['forward_over_peer']:.2f}× | {_f(r['forward_2p_over_peer_2p'], '{:.2f}×')} |")
+    L.append(f"| naive baseline ({r['config']['baseline_designs']} designs) | {_f(r['baseline_designs_per_s'])} | – |")
+    L.append(f"\nPeer vs jaxbeam reduced forward: max |Δξ| = {r['peer_vs_jaxbeam_max_abs']:.1e} over "
+             f"{r['peer_designs']} designs (asserted < {CROSSCHECK_TOL:g}).\n")
+    return L
+
+
+def _value_grad_section(r: dict) -> list[str]:
+    vg = r.get("value_grad")
+    if not vg:
+        return []
+    L = [f"## Value + gradient: the tailoring workload ({vg['n_variables']} variables)\n"]
+    L.append("Design vector (`benchmarks.TAILOR_VARIABLES`): the four walls' ply angles θ_1…θ_4 and host thicknesses "
+             "h_1…h_4 of the nominal 0.254 m diamond (one [θ_i]6 laminate per wall), K_v and span L; random "
+             "designs. Objective: the smooth minimum of the first two damping factors. jaxbeam: "
+             "`jax.value_and_grad` vmapped over the batch; peer: central differences, "
+             f"{vg['fd_evaluations_per_design']} peer evaluations per design (assembled together), step "
+             f"{vg['fd_rel_step']:g}·max(|x_i|, 10 % of the range). One process each.\n")
+    L.append("| quantity | value |\n|---|---|")
+    L.append(f"| jaxbeam value + gradient (batch {vg['batch']}) | {_f(vg['jax_value_grad_designs_per_s'])} designs/s |")
+    L.append(f"| jaxbeam forward alone (batch {vg['batch']}) | {_f(vg['jax_forward_designs_per_s'])} designs/s |")
+    L.append(f"| jaxbeam gradient / forward (time) | {vg['grad_over_forward']:.2f}× |")
+    L.append(f"| peer central-difference value + gradient ({vg['fd_designs']} designs) | "
+             f"{_f(vg['peer_fd_designs_per_s'], '{:,.1f}')} designs/s |")
+    L.append(f"| jaxbeam / peer | {vg['value_grad_over_peer_fd']:.1f}× |")
+    L.append(f"| compile: value + gradient / forward | {vg['compile_s_grad']:.1f} s / {vg['compile_s_forward']:.1f} s |")
+    L.append(f"| peer vs jaxbeam forward damping, max abs (batch {vg['batch']}) | {vg['peer_vs_jaxbeam_forward_max_abs']:.1e} |")
+    L.append(f"| peer vs jaxbeam objective value, max abs | {vg['value_max_abs']:.1e} |")
+    L.append(f"| FD vs reverse-mode gradient, max_i \\|Δg_i s_i\\| / max_i \\|g_i s_i\\|: median / max | "
+             f"{vg['grad_rel_err_median']:.1e} / {vg['grad_rel_err_max']:.1e} |")
+    L.append(f"| designs with FD vs reverse-mode error ≥ {vg['grad_tol']:g} | {vg['grad_designs_beyond_tol']} of {vg['fd_designs']} |")
+    L.append(f"| reduced vs full 2N-state, max abs ξ1…ξ3 (batch {vg['batch']}) | {vg['reduced_vs_full_max_abs']:.1e} |")
+    fw, bw = vg["nominal_one_sided_dthickness1"]
+    L.append("\ns_i: each variable's FD step scale. The objective is not differentiable where an electrode-polarity "
+             "boundary (σ = sign of y or x from the pole) passes a wall corner, e.g. at every symmetric diamond: "
+             f"at the nominal design the one-sided derivatives w.r.t. h_1 are {fw:.4g} and {bw:.4g} (peer, step "
+             "1e-7 relative). Random designs are away from such points, unless an FD step straddles one.\n")
+    return L
 
 
 def report_markdown(r: dict) -> str:
@@ -500,20 +738,35 @@ def report_markdown(r: dict) -> str:
              "(a shared machine: other jobs ran concurrently; timings are medians of interleaved repeats, "
              "compare ratios within this run)")
     L.append(f"- total run time {r['elapsed_s']:.0f} s\n")
-    L.append(f"## Headline (batch {Bh}, n_terms = {nt}: N = {4 * nt} dofs, full closed loop {8 * nt} states, "
-             f"reduced {r['reduced_states']} states)\n")
+    L.append(f"## Headline: targets (batch {Bh}, n_terms = {nt}: N = {4 * nt} dofs, full closed loop {8 * nt} "
+             f"states, reduced {r['reduced_states']} states)\n")
+    L.append("Measured ratios of this run against the targets of issue 11 (item 6); a missed target is shown "
+             "as missed.\n")
+    L.append(_targets_table(r))
+    L.append("")
+    L.append("## Throughput and checks\n")
     L.append("| quantity | value |\n|---|---|")
-    L.append(f"| baseline (numpy/scipy loop, 1 process) | {_f(r['baseline_designs_per_s'])} designs/s |")
+    L.append(f"| competent numpy/scipy peer (same reduced model, `benchmarks/peer_numpy.py`), 1 process | "
+             f"{_f(r['peer_designs_per_s'])} designs/s |")
+    L.append(f"| competent peer, {WORKERS} `multiprocessing` processes | {_f(r['peer_2p_designs_per_s'])} designs/s |")
+    L.append(f"| naive baseline (numpy/scipy loop, full 2N-state `scipy.linalg.eig`), 1 process | "
+             f"{_f(r['baseline_designs_per_s'])} designs/s |")
     L.append(f"| jaxbeam full 2N-state `eigvals`, jit+vmap, 1 process | {_f(r['full_designs_per_s'])} designs/s |")
     L.append(f"| jaxbeam forward (reduced), 1 process | {_f(r['forward_designs_per_s'])} designs/s |")
+    t2 = two.get(Bh, {})
+    L.append(f"| jaxbeam forward (reduced), {WORKERS} worker processes | {_f(t2.get('forward_designs_per_s'))} designs/s |")
     L.append(f"| bound (`eigh` of the N×N mass-normal form alone), 1 process | {_f(r['bound_designs_per_s'])} designs/s |")
-    L.append(f"| forward / baseline | {r['forward_over_baseline']:.1f}× |")
+    L.append(f"| forward / competent peer, 1 process each | {r['forward_over_peer']:.1f}× |")
+    L.append(f"| forward / competent peer, {WORKERS} processes each | {_f(r['forward_2p_over_peer_2p'], '{:.1f}×')} |")
+    L.append(f"| forward / naive baseline (1 process each) | {r['forward_over_baseline']:.1f}× |")
     L.append(f"| forward / bound | {100 * r['forward_over_bound']:.0f} % |")
     L.append(f"| gradient / forward (time) | {_f(r['grad_over_forward'], '{:.2f}')}× |")
     L.append(f"| max compile time of one function at this batch | {r['compile_s']:.1f} s |")
     L.append(f"| recompiled for a new batch of the same size | {'yes' if r['recompiled_for_new_batch'] else 'no'} |")
     L.append(f"| reduced vs full, max abs error of ξ1…ξ3 ({r['reduced_vs_full_designs']} designs) | {r['reduced_vs_full_max_abs']:.1e} |")
     L.append(f"| numpy baseline vs jaxbeam full, max abs ξ difference | {r['baseline_vs_jaxbeam_max_abs']:.1e} |")
+    L.append(f"| numpy peer vs jaxbeam reduced forward, max abs ξ difference ({r['peer_designs']} designs) | "
+             f"{r['peer_vs_jaxbeam_max_abs']:.1e} |")
     sw = r.get("sweep")
     if sw:
         L.append(f"| {sw['n']:,}-design chunked sweep (2 {'fresh ' if not r['config']['quick'] else ''}workers, chunk {sw['chunk']}) | {sw['wall_s']:.0f} s, "
@@ -539,6 +792,11 @@ def report_markdown(r: dict) -> str:
              "the bound runs on the same cores as the forward path it is compared with. Batches above "
              f"{bm.CHUNK} run as chunks of {bm.CHUNK} inside one compiled function (`lax.map`), forward, "
              "gradient and bound alike.\n")
+    L.extend(_peer_section(r))
+    L.extend(_value_grad_section(r))
+    up = r.get("user_path")
+    if up:  # the user-path rows (CLI sweep, `jaxbeam optimize`), when the run measured them
+        L.extend(user_path.markdown(up))
     L.append(f"## Scaling with n_terms (batch {r['config']['scan_batch']}, single process)\n")
     L.append("| n_terms | dofs | forward/s | bound/s | fwd/bound | forward compile s | max \\|Δξ1..3\\| vs n_terms="
              f"{r['config']['scan'][-1]} |")
@@ -586,7 +844,9 @@ def summary(r: dict) -> dict:
     keys = ("baseline_designs_per_s", "forward_designs_per_s", "bound_designs_per_s", "full_designs_per_s",
             "grad_over_forward", "compile_s", "n_terms", "batch", "forward_over_baseline", "forward_over_bound",
             "reduced_vs_full_max_abs", "baseline_vs_jaxbeam_max_abs", "recompiled_for_new_batch", "n_modes",
-            "n_static", "elapsed_s")
+            "n_static", "elapsed_s", "peer_designs_per_s", "peer_2p_designs_per_s", "peer_2p_processes_used",
+            "peer_vs_jaxbeam_max_abs", "forward_over_peer", "forward_2p_over_peer_2p", "tailor_grad_over_forward",
+            "value_grad_over_peer_fd", "value_grad", "targets", "user_path")
     out = {k: r.get(k) for k in keys}
     out["single"] = {str(k): v for k, v in r["single"].items()}
     out["two_process"] = {str(k): v for k, v in r.get("two_process", {}).items()}
