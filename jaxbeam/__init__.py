@@ -4,50 +4,25 @@ Librescu–Song thin-walled beam theory as laid out in Yildiz (2015): materials 
 shear) → closed single-cell section (a_ij, b_i) → extended-Galerkin M, K → eigen-analysis. Every step is
 a pure JAX function over frozen pytrees: jit-compiled, vmappable over designs and differentiable.
 
-Importing jaxbeam enables float64 and guards against a CPU LAPACK deadlock (see :mod:`jaxbeam._config`).
+Importing jaxbeam enables float64, guards against a CPU LAPACK deadlock, keeps BLAS to one thread and turns
+on a persistent compilation cache (see :mod:`jaxbeam._config`) — without importing JAX. The public names
+below are loaded on first use (PEP 562), all together, so that ``import jaxbeam`` and the command line's
+``--help`` answer at once.
 """
 
-# Every module is imported here, outside any trace: a module first imported inside a jit trace would build
-# its module-level constants (materials, piezo constants) as tracers of that trace.
-from jaxbeam import _config  # noqa: F401,I001  (must run before anything touches JAX)
-# The old flat module paths (jaxbeam.closed_loop, jaxbeam.modes, …) are stubs that forward with a
-# DeprecationWarning (jaxbeam._moved). Importing them here, silently, puts them in sys.modules now, before the
-# imports below bind the functions of the same names (beam, laminate, modes): a later `from jaxbeam.modes
-# import X` then finds the stub in sys.modules and cannot rebind them.
-import jaxbeam.beam, jaxbeam.closed_loop, jaxbeam.control_design, jaxbeam.eigen, jaxbeam.examples  # noqa: E401,E402,F401,I001
-import jaxbeam.galerkin, jaxbeam.laminate, jaxbeam.lqr, jaxbeam.materials, jaxbeam.modes  # noqa: E401,E402,F401,I001
-import jaxbeam.piezo, jaxbeam.reduced, jaxbeam.response, jaxbeam.section, jaxbeam.timoshenko  # noqa: E401,E402,F401,I001
-import jaxbeam.validation, jaxbeam.cli_control, jaxbeam.cli_timoshenko, jaxbeam._toml  # noqa: E401,E402,F401,I001
+# Sets the environment (JAX_ENABLE_X64, PJRT_NPROC, BLAS threads, the cache) before anything imports numpy or
+# JAX; where JAX is already imported it applies the same with jax.config at once.
+from jaxbeam import _config  # noqa: I001
 
-from jaxbeam.cases import timoshenko  # noqa: F401,E402
-from jaxbeam.cases.examples import EXAMPLES, box_beam_table_3_1, diamond_wing, uniform_laminate
-from jaxbeam.control import closed_loop, lqr, reduced, response  # noqa: F401
-from jaxbeam.control.closed_loop import ClosedLoop, Gains, gains
-from jaxbeam.control.lqr import LQRResult, LQRWeights, lqr_weights
-from jaxbeam.control.response import Response, impulse_response
-from jaxbeam.design import control_tables  # noqa: F401
-from jaxbeam.design.file import Design, example_design, load_design, parse_design
-from jaxbeam.design.parameters import Parameter, parameters
-from jaxbeam.dynamics.modes import Modes, frequencies, matrices, modes
-from jaxbeam.dynamics.static import StaticResponse, TipLoad, static_response
-from jaxbeam.linalg import eigh_safe, generalized_eigh
-from jaxbeam.structure import piezo  # noqa: F401
-from jaxbeam.structure.piezo import PiezoLayout, default_layout, piezo_layer, piezo_layout
-from jaxbeam.structure.assembled import Structure, assemble_structure
-from jaxbeam.structure.beam import Beam, beam, box_beam, check_beam, diamond_beam
-from jaxbeam.structure.discretisation import Discretisation
-from jaxbeam.structure.galerkin import MODELS, assemble
-from jaxbeam.structure.laminate import Laminate, LaminateStiffness, hoop_free_stiffness, laminate, laminate_stiffness
-from jaxbeam.structure.materials import (
-    GRAPHITE_EPOXY_IMPERIAL,
-    GRAPHITE_EPOXY_TABLE_3_1,
-    MATERIALS,
-    Orthotropic,
-    get_material,
-    isotropic,
-    orthotropic,
-)
-from jaxbeam.structure.section import SectionProperties, box_points, diamond_points, section_properties
+# The old flat module paths (jaxbeam.closed_loop, jaxbeam.modes, …) are stubs that forward with a
+# DeprecationWarning (jaxbeam._moved); they import no JAX. Importing them here puts them in sys.modules now: a
+# later `from jaxbeam.modes import X` then finds the stub there and does not set the package attribute `modes`
+# to the stub module, which would hide the function of that name. The attributes their import sets here are
+# removed below where a public name of the same spelling (a function, or the module's new home) replaces them.
+import jaxbeam.beam, jaxbeam.closed_loop, jaxbeam.control_design, jaxbeam.eigen, jaxbeam.examples  # noqa: E401,F401,I001
+import jaxbeam.galerkin, jaxbeam.laminate, jaxbeam.lqr, jaxbeam.materials, jaxbeam.modes  # noqa: E401,F401,I001
+import jaxbeam.piezo, jaxbeam.reduced, jaxbeam.response, jaxbeam.section, jaxbeam.timoshenko  # noqa: E401,F401,I001
+import jaxbeam.validation, jaxbeam.cli_control, jaxbeam.cli_timoshenko, jaxbeam._toml  # noqa: E401,F401,I001
 
 __version__ = "0.1.0"
 
@@ -68,3 +43,76 @@ __all__ = [
     "Modes", "modes", "frequencies", "matrices",
     "SectionProperties", "section_properties", "box_points", "diamond_points",
 ]
+
+#: module -> the names it gives the package, in import order (the order of the former eager imports)
+_EXPORTS: dict[str, tuple[str, ...]] = {
+    "jaxbeam.cases.examples": ("EXAMPLES", "box_beam_table_3_1", "diamond_wing", "uniform_laminate"),
+    "jaxbeam.control.closed_loop": ("ClosedLoop", "Gains", "gains"),
+    "jaxbeam.control.lqr": ("LQRResult", "LQRWeights", "lqr_weights"),
+    "jaxbeam.control.response": ("Response", "impulse_response"),
+    "jaxbeam.design.file": ("Design", "example_design", "load_design", "parse_design"),
+    "jaxbeam.design.parameters": ("Parameter", "parameters"),
+    "jaxbeam.dynamics.modes": ("Modes", "frequencies", "matrices", "modes"),
+    "jaxbeam.dynamics.static": ("StaticResponse", "TipLoad", "static_response"),
+    "jaxbeam.linalg": ("eigh_safe", "generalized_eigh"),
+    "jaxbeam.structure.piezo": ("PiezoLayout", "default_layout", "piezo_layer", "piezo_layout"),
+    "jaxbeam.structure.assembled": ("Structure", "assemble_structure"),
+    "jaxbeam.structure.beam": ("Beam", "beam", "box_beam", "check_beam", "diamond_beam"),
+    "jaxbeam.structure.discretisation": ("Discretisation",),
+    "jaxbeam.structure.galerkin": ("MODELS", "assemble"),
+    "jaxbeam.structure.laminate": ("Laminate", "LaminateStiffness", "hoop_free_stiffness", "laminate",
+                                   "laminate_stiffness"),
+    "jaxbeam.structure.materials": ("GRAPHITE_EPOXY_IMPERIAL", "GRAPHITE_EPOXY_TABLE_3_1", "MATERIALS",
+                                    "Orthotropic", "get_material", "isotropic", "orthotropic"),
+    "jaxbeam.structure.section": ("SectionProperties", "box_points", "diamond_points", "section_properties"),
+}
+#: package attributes that are the modules' new homes (``jaxbeam.closed_loop`` is jaxbeam.control.closed_loop)
+_MODULES = {
+    "timoshenko": "jaxbeam.cases.timoshenko",
+    "closed_loop": "jaxbeam.control.closed_loop",
+    "lqr": "jaxbeam.control.lqr",
+    "reduced": "jaxbeam.control.reduced",
+    "response": "jaxbeam.control.response",
+    "control_tables": "jaxbeam.design.control_tables",
+    "piezo": "jaxbeam.structure.piezo",
+}
+_LAZY = frozenset(_MODULES).union(*_EXPORTS.values())
+for _name in _LAZY & set(globals()):  # stub modules set by the imports above (beam, modes, closed_loop, …)
+    del globals()[_name]
+del _name
+_loaded = False
+
+
+def _load_all() -> None:
+    """Import every module behind the public names at once and bind the names.
+
+    All at once, and under ``jax.ensure_compile_time_eval``: a module imported for the first time inside a
+    user's ``jit`` trace would otherwise build its module-level constants as tracers of that trace.
+    """
+    global _loaded
+    import importlib
+
+    import jax
+
+    _config.configure_jax()  # float64 again, in case someone switched it off between import and first use
+    names = {}
+    with jax.ensure_compile_time_eval():
+        for mod_name in ("jaxbeam.cases.timoshenko", *_EXPORTS, *_MODULES.values()):
+            importlib.import_module(mod_name)
+        for mod_name, attrs in _EXPORTS.items():
+            mod = importlib.import_module(mod_name)
+            names.update({a: getattr(mod, a) for a in attrs})
+        names.update({a: importlib.import_module(m) for a, m in _MODULES.items()})
+    globals().update(names)
+    _loaded = True
+
+
+def __getattr__(name: str):
+    if name in _LAZY and not _loaded:
+        _load_all()
+        return globals()[name]
+    raise AttributeError(f"module 'jaxbeam' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | _LAZY)

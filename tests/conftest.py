@@ -2,24 +2,27 @@
 
 ``jaxbeam`` is imported first, before anything else touches JAX: the import enables float64 and sets
 ``PJRT_NPROC=1`` before JAX creates its CPU client (docs/theory.md §8). Every test module relies on it.
-"""
 
-import jaxbeam  # noqa: I001  (must come first: x64 and the PJRT_NPROC guard)
+The test suite's persistent compilation cache (docs/theory.md §8): a rerun of the suite, and every test that
+starts an interpreter, loads compiled programs instead of compiling them again. It goes through jaxbeam's
+own mechanism (jaxbeam/_config.py): ``JAXBEAM_CACHE_DIR`` is set here, before ``import jaxbeam``, which puts
+it in ``JAX_COMPILATION_CACHE_DIR`` (with a minimum compile time of 0), so interpreters the tests start inherit
+the same folder. ``JAXBEAM_TEST_CACHE`` overrides the folder (default ``~/.cache/jaxbeam/jax-test-cache``);
+an empty value turns the cache off (``JAXBEAM_NO_CACHE=1``). A ``JAX_COMPILATION_CACHE_DIR`` of your own wins.
+"""
 
 import os
 from pathlib import Path
 
-import jax
-import pytest
-
-# JAX's persistent compilation cache (docs/theory.md §8): a rerun of the suite, and every test that starts
-# an interpreter, loads compiled programs instead of compiling them again. JAXBEAM_TEST_CACHE overrides the
-# folder; an empty value turns it off.
 _CACHE = os.environ.get("JAXBEAM_TEST_CACHE", str(Path.home() / ".cache" / "jaxbeam" / "jax-test-cache"))
 if _CACHE:
-    jax.config.update("jax_compilation_cache_dir", _CACHE)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    os.environ["JAXBEAM_CACHE_DIR"] = _CACHE
+else:
+    os.environ["JAXBEAM_NO_CACHE"] = "1"
+
+import jaxbeam  # noqa: E402,I001  (before JAX: x64, the PJRT_NPROC guard, the cache)
+
+import pytest  # noqa: E402
 
 
 @pytest.fixture(scope="session")

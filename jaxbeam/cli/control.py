@@ -14,41 +14,55 @@ import json
 
 import numpy as np
 
+from jaxbeam.cli.main import ANGLE, COUNT, POINTS, Number
+
+#: option types checked before any model is built (jaxbeam.cli.main.check_values); K_p may have either sign
+#: (negative softens), K_v < 0 is negative damping
+KP = Number(float)
+KV = Number(float, 0.0, unit="s", why="a negative velocity gain is negative damping")
+T_END = Number(float, 0.0, strict=True, unit="s")
+
 
 def _add_design_args(p: argparse.ArgumentParser, *, many_angles: bool = False) -> None:
     p.add_argument("design", nargs="?", help="DESIGN.toml with a [piezo] table")
     p.add_argument("--example", choices=["diamond-wing", "box-beam"], help="a built-in example beam")
     if many_angles:
-        p.add_argument("--ply-angles", type=float, nargs="+", help="ply angles, deg (examples only)")
+        p.add_argument("--ply-angles", type=ANGLE, nargs="+", help="ply angles, deg (examples only)")
     else:
-        p.add_argument("--ply-angle", type=float, help="ply angle, deg (examples only; default 0)")
-    p.add_argument("--n-terms", type=int, default=None,
+        p.add_argument("--ply-angle", type=ANGLE, help="ply angle, deg (examples only; default 0)")
+    p.add_argument("--n-terms", type=Number(int), default=None,
                    help="Galerkin terms per field (default the design's [analysis], else [control], else 10)")
     p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"],
                    help="Galerkin model (default the design's [analysis] model, else shearable)")
-    p.add_argument("--kp", type=float, default=None, help="proportional gain K_p (dimensionless)")
-    p.add_argument("--kv", type=float, default=None, help="velocity gain K_v (s)")
+    p.add_argument("--kp", type=KP, default=None, help="proportional gain K_p (dimensionless, either sign)")
+    p.add_argument("--kv", type=KV, default=None, help="velocity gain K_v (s, >= 0)")
 
 
 def _load(args, angle: float | None):
     """(label, beam, layout, settings, model) of the requested design; the discretisation comes from the
-    command line, else the design's ``[analysis]``, else ``[control] n_terms``."""
+    command line, else the design's ``[analysis]``, else ``[control] n_terms``. The choice of design and
+    reading its file are checked before the model is imported."""
+    if (args.design is None) == (args.example is None):
+        raise ValueError("give either a DESIGN.toml file or --example NAME (not both)")
+    if args.example is None and angle is not None:
+        raise ValueError(f"--ply-angle(s) {angle!r} apply to --example designs; set angles_deg in {args.design}")
+    data = None
+    if args.example is None:
+        from jaxbeam.io.toml import read_toml  # no JAX: an unreadable file or invalid TOML fails at once
+
+        data = read_toml(args.design)
     from jaxbeam.control.closed_loop import gains
     from jaxbeam.control.lqr import lqr_weights
     from jaxbeam.design.control_tables import ControlSettings
-    from jaxbeam.design.file import example_design, load_design
+    from jaxbeam.design.file import example_design, parse_design
     from jaxbeam.structure.piezo import default_layout
 
-    if (args.design is None) == (args.example is None):
-        raise ValueError("give either a DESIGN.toml file or --example NAME (not both)")
     if args.example is not None:
         d = example_design(args.example, 0.0 if angle is None else angle)
         layout = d.piezo if d.piezo is not None else default_layout(args.example)
         label = f"{args.example} θ={0.0 if angle is None else angle:g}°"
     else:
-        if angle is not None:
-            raise ValueError(f"--ply-angle(s) {angle!r} apply to --example designs; set angles_deg in {args.design}")
-        d = load_design(args.design)
+        d = parse_design(data, source=str(args.design))
         if d.piezo is None:
             raise ValueError(f"{args.design} has no [piezo] table: closed-loop commands need piezo layers")
         layout = d.piezo
@@ -67,11 +81,11 @@ def _load(args, angle: float | None):
 
 
 def _cmd_closed_loop(args) -> int:
+    label, beam, layout, st, model = _load(args, args.ply_angle)
     from jaxbeam.control.closed_loop import mode_labels
     from jaxbeam.structure.assembled import assemble_structure
     from jaxbeam.structure.discretisation import Discretisation
 
-    label, beam, layout, st, model = _load(args, args.ply_angle)
     sys = assemble_structure(beam, layout, discretisation=Discretisation(model, st.n_terms))  # once, compiled
     r = sys.closed_loop(st.gains, n_modes=st.n_modes)
     labels = mode_labels(sys, st.gains, st.n_modes, model=model)
@@ -123,26 +137,25 @@ def _cmd_closed_loop(args) -> int:
 
 
 def _cmd_gain_sweep(args) -> int:
-    from jaxbeam.control.closed_loop import gain_sweep
-    from jaxbeam.plotting import gain_sweep_figure
-    from jaxbeam.structure.assembled import assemble_structure
-    from jaxbeam.structure.discretisation import Discretisation
-
     lo, hi = args.range
     if args.gain == "kv" and lo < 0:
         raise ValueError(f"--range {lo!r} {hi!r}: K_v must be >= 0 s")
     if not hi > lo:
         raise ValueError(f"--range {lo!r} {hi!r}: HI must exceed LO")
-    if args.points < 2:
-        raise ValueError(f"--points={args.points} must be >= 2")
+    angles = args.ply_angles if args.ply_angles else [None]
+    first = _load(args, angles[0])  # checks the design and reads its file before the model is imported
+    from jaxbeam.control.closed_loop import gain_sweep
+    from jaxbeam.plotting import gain_sweep_figure
+    from jaxbeam.structure.assembled import assemble_structure
+    from jaxbeam.structure.discretisation import Discretisation
+
     if args.gain == "kv" and lo > 0:
         values = np.geomspace(lo, hi, args.points)
     else:
         values = np.linspace(lo, hi, args.points)
-    angles = args.ply_angles if args.ply_angles else [None]
     sweeps, rows = {}, []
-    for a in angles:
-        label, beam, layout, st, model = _load(args, a)
+    for i, a in enumerate(angles):
+        label, beam, layout, st, model = first if i == 0 else _load(args, a)
         sys = assemble_structure(beam, layout, discretisation=Discretisation(model, st.n_terms))
         s = gain_sweep(sys, args.gain, values, base=st.gains, n_track=args.modes)
         sweeps[0.0 if a is None else a] = s
@@ -160,15 +173,12 @@ def _cmd_gain_sweep(args) -> int:
 
 
 def _cmd_response(args) -> int:
+    # --t-end > 0 and --points >= 2 are checked before this runs (check_values)
+    label, beam, layout, st, model = _load(args, args.ply_angle)
     from jaxbeam.control.closed_loop import gains
     from jaxbeam.control.response import impulse_response
     from jaxbeam.plotting import response_figure
 
-    label, beam, layout, st, model = _load(args, args.ply_angle)
-    if not args.t_end > 0:
-        raise ValueError(f"--t-end={args.t_end!r} s must be positive")
-    if args.points < 2:
-        raise ValueError(f"--points={args.points} must be >= 2")
     t = np.linspace(0.0, args.t_end, args.points)
     laws = args.law
     hist, cols = {}, {"t_s": t}
@@ -204,9 +214,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("gain-sweep", help="tracked frequencies and damping against K_p or K_v (Figs 4.6-4.11)")
     _add_design_args(p, many_angles=True)
     p.add_argument("--gain", choices=["kp", "kv"], required=True)
-    p.add_argument("--range", type=float, nargs=2, metavar=("LO", "HI"), required=True)
-    p.add_argument("--points", type=int, default=60, help="number of gains (default 60; K_v log-spaced if LO > 0)")
-    p.add_argument("--modes", type=int, default=2, help="tracked modes (default 2)")
+    p.add_argument("--range", type=KP, nargs=2, metavar=("LO", "HI"), required=True,
+                   help="gain range (K_p either sign, e.g. --range -1e6 1e6; K_v >= 0 s)")
+    p.add_argument("--points", type=POINTS, default=60, help="number of gains (default 60; K_v log-spaced if LO > 0)")
+    p.add_argument("--modes", type=COUNT, default=2, help="tracked modes (default 2)")
     p.add_argument("--out", required=True, help="figure file (PNG)")
     p.add_argument("--csv", help="also write the numbers to this CSV file")
     p.set_defaults(func=_cmd_gain_sweep)
@@ -215,8 +226,8 @@ def register(subparsers) -> None:
     _add_design_args(p)
     p.add_argument("--law", nargs="+", choices=["none", "proportional", "velocity", "lqr"], default=["none"])
     p.add_argument("--direction", choices=["flap", "chord"], default="flap", help="impulse direction")
-    p.add_argument("--t-end", type=float, default=0.2, help="end time, s (default 0.2)")
-    p.add_argument("--points", type=int, default=1001, help="time samples (default 1001)")
+    p.add_argument("--t-end", type=T_END, default=0.2, help="end time, s (default 0.2)")
+    p.add_argument("--points", type=POINTS, default=1001, help="time samples (default 1001)")
     p.add_argument("--out", required=True, help="figure file (PNG)")
     p.add_argument("--csv", help="also write the histories to this CSV file")
     p.set_defaults(func=_cmd_response)

@@ -2,6 +2,10 @@
 
 Subcommands: ``modes``, ``section``, ``validate`` and, where their modules are present, ``timoshenko``
 (:mod:`jaxbeam.cli.timoshenko`) and the control commands of :mod:`jaxbeam.cli.control`.
+
+The command line answers at once where it can: building the parser, ``--help``, ``--version``, usage errors,
+out-of-range option values and unreadable or invalid TOML files import no JAX (importing it costs ~1.3 s);
+every import of the model is inside a command function, after the checks.
 """
 
 from __future__ import annotations
@@ -9,29 +13,138 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
+import re
 import sys
 
 import numpy as np
+
+#: a number as an option value: -1, -1.5, -.5, -1e6, -1.5E-3 (argparse's own pattern misses exponents)
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+
+class Parser(argparse.ArgumentParser):
+    """``argparse.ArgumentParser`` that reads negative numbers in every form as option values.
+
+    argparse takes an argument that starts with ``-`` for an option unless it matches its negative-number
+    pattern, which in Python 3.11 is ``^-\\d+$|^-\\d*\\.\\d+$``: ``--kp -1e6`` or ``--range -1e6 0`` fail with
+    "expected one argument". No jaxbeam option string looks like a number, so a wider pattern is safe.
+    Subparsers are made with the parent's class (``add_subparsers(parser_class=...)`` defaults to it).
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
+
+class Number:
+    """An argparse ``type=``: parses an int or float (``1e3`` is a valid int) and rejects NaN and inf at
+    parse time; :meth:`check` tests the range after parsing, before any model is built.
+
+    Args:
+        kind: ``int`` or ``float``.
+        minimum: smallest allowed value (None: any).
+        strict: the value must exceed ``minimum`` rather than reach it.
+        unit: printed after the value in messages (SI).
+        why: appended to the range message.
+    """
+
+    def __init__(self, kind=float, minimum=None, *, strict=False, unit="", why=""):
+        self.kind, self.minimum, self.strict, self.unit, self.why = kind, minimum, strict, unit, why
+        self.__name__ = kind.__name__  # argparse names the type in its own messages
+
+    def __call__(self, text: str):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if self.kind is int:
+            if not value.is_integer():
+                raise argparse.ArgumentTypeError(f"{text!r} is not an integer")
+            return int(text) if re.fullmatch(r"[-+]?\d+", text.strip()) else int(value)
+        return value
+
+    def check(self, option: str, value) -> None:
+        """``ValueError`` naming the option and the value when ``value`` (or any of a list) is out of range."""
+        if self.minimum is None or value is None:
+            return
+        for v in value if isinstance(value, list) else [value]:
+            if v < self.minimum or (self.strict and v == self.minimum):
+                unit = f" {self.unit}" if self.unit else ""
+                if self.minimum == 0:
+                    rule = "positive" if self.strict else "non-negative"
+                else:
+                    rule = f"{'>' if self.strict else '>='} {self.minimum}"
+                raise ValueError(f"{option}={v!r}{unit} must be {rule}" + (f" ({self.why})" if self.why else ""))
+
+
+#: shared option types
+ANGLE = Number(float)  # deg, any sign
+COUNT = Number(int, 1)
+POINTS = Number(int, 2)
+WORKERS = Number(int, 1)
+
+
+def check_values(parser: argparse.ArgumentParser, args) -> None:
+    """Run :meth:`Number.check` on every option of the chosen subcommand (``ValueError`` on the first bad one)."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    command = getattr(args, "command", None)
+    if not subs or command not in subs[0].choices:
+        return
+    for action in subs[0].choices[command]._actions:
+        if isinstance(action.type, Number) and action.option_strings:
+            action.type.check(action.option_strings[0], getattr(args, action.dest, None))
+
+
+class _Version(argparse.Action):
+    """``--version``: jaxbeam, jax and jaxlib from package metadata and the process settings; imports no JAX."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser._print_message(version_text() + "\n", sys.stdout)  # stdout, like argparse's own version action
+        parser.exit(0)
+
+
+def version_text() -> str:
+    from jaxbeam import _config
+    from jaxbeam.provenance import _version
+
+    lines = [f"jaxbeam {_version('jaxbeam')} (jax {_version('jax')}, jaxlib {_version('jaxlib')}, "
+             f"Python {sys.version.split()[0]})"]
+    lines += [f"  {k}: {v}" for k, v in _config.describe().items()]
+    return "\n".join(lines)
 
 
 def _add_design_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("design", nargs="?", help="DESIGN.toml (see README)")
     p.add_argument("--example", choices=["box-beam", "diamond-wing"], help="a built-in thesis design instead of a file")
-    p.add_argument("--ply-angle", type=float, default=None, metavar="DEG", help="[theta]6 ply angle for --example (deg, default 0)")
+    p.add_argument("--ply-angle", type=ANGLE, default=None, metavar="DEG", help="[theta]6 ply angle for --example (deg, default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def load_design_from_args(args):
-    """The :class:`~jaxbeam.design.file.Design` named by ``design`` or ``--example`` (exactly one)."""
-    from jaxbeam.design.file import example_design, load_design
+    """The :class:`~jaxbeam.design.file.Design` named by ``design`` or ``--example`` (exactly one).
 
+    The choice, and reading the file (an unreadable file, invalid TOML), are checked before the model is
+    imported."""
     if (args.design is None) == (args.example is None):
         raise ValueError("give either a DESIGN.toml file or --example NAME (not both)")
     if args.example is not None:
+        from jaxbeam.design.file import example_design
+
         return example_design(args.example, 0.0 if args.ply_angle is None else args.ply_angle)
     if args.ply_angle is not None:
         raise ValueError("--ply-angle applies to --example only; set angles_deg in the design file")
-    return load_design(args.design)
+    from jaxbeam.io.toml import read_toml  # no JAX
+
+    data = read_toml(args.design)
+    from jaxbeam.design.file import parse_design
+
+    return parse_design(data, source=str(args.design))
 
 
 def discretisation_from_args(args, design):
@@ -43,9 +156,9 @@ def discretisation_from_args(args, design):
 
 
 def _cmd_variables(args) -> int:
+    d = load_design_from_args(args)
     from jaxbeam.design.parameters import parameters
 
-    d = load_design_from_args(args)
     ps = parameters(d)
     if args.json:
         print(json.dumps([p.as_dict() for p in ps]))
@@ -59,10 +172,10 @@ def _cmd_variables(args) -> int:
 
 
 def _cmd_modes(args) -> int:
+    d = load_design_from_args(args)
     from jaxbeam.dynamics.modes import modes
     from jaxbeam.structure.discretisation import warn_dropped
 
-    d = load_design_from_args(args)
     disc = discretisation_from_args(args, d)
     args.n_terms, args.model = disc.n_terms, disc.model
     warn_dropped(d.beam, disc.model, d.source)
@@ -98,10 +211,14 @@ def _cmd_modes(args) -> int:
 
 
 def _cmd_section(args) -> int:
-    from jaxbeam.structure.section import STRAIN_NAMES
-
     d = load_design_from_args(args)
-    sec = d.beam.section()
+    import jax
+
+    from jaxbeam.structure.section import STRAIN_NAMES, section_properties
+
+    # one compiled program (a hit in the persistent cache after the first run) instead of ~150 op-by-op ones:
+    # 0.24 s instead of 1.1 s with a warm cache
+    sec = jax.jit(section_properties, static_argnames="n_gauss")(d.beam.points, d.beam.walls)
     a, b = np.asarray(sec.a), np.asarray(sec.b)
     out = {
         "a": {f"a{i + 1}{j + 1}": float(a[i, j]) for i in range(7) for j in range(7)},
@@ -153,18 +270,21 @@ _PLUGINS = ("jaxbeam.cli.timoshenko", "jaxbeam.cli.control", "optimize.cli")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    """The ``jaxbeam`` parser with every subcommand (the plug-ins' modules import no JAX at module level)."""
+    parser = Parser(
         prog="jaxbeam",
         description="Differentiable thin-walled composite beam model (Librescu-Song theory): modes, section constants, validation.",
     )
+    parser.add_argument("--version", action=_Version,
+                        help="print the jaxbeam, jax and jaxlib versions and the process settings, and exit")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("modes", help="natural frequencies and mode labels")
     _add_design_args(p)
-    p.add_argument("--n-terms", type=int, default=None, help="Galerkin terms per field (default [analysis], else 10)")
+    p.add_argument("--n-terms", type=Number(int), default=None, help="Galerkin terms per field (default [analysis], else 10)")
     p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"],
                    help="Galerkin model (default [analysis], else shearable)")
-    p.add_argument("--count", type=int, default=8, help="how many of the lowest modes to list (default 8)")
+    p.add_argument("--count", type=COUNT, default=8, help="how many of the lowest modes to list (default 8)")
     p.add_argument("--convergence", action="store_true", help="also report the change from n_terms to n_terms + 2")
     p.set_defaults(func=_cmd_modes)
 
@@ -199,6 +319,7 @@ def main(argv: list[str] | None = None) -> int:
     plain = warnings.formatwarning  # one line per warning while the command runs, restored after
     warnings.formatwarning = lambda msg, cat, *a, **k: f"jaxbeam: warning: {msg}\n"
     try:
+        check_values(parser, args)  # option ranges, before any model is imported
         return int(args.func(args) or 0)
     except ValueError as err:
         print(f"jaxbeam: error: {err}", file=sys.stderr)

@@ -1,6 +1,9 @@
 """``jaxbeam timoshenko`` and the Tables 4.2–4.7 rows of ``jaxbeam validate`` (no numerics here).
 
 The physics is in :mod:`jaxbeam.cases.timoshenko`; this module only parses arguments, calls it and formats.
+It imports the model (and JAX) only inside the functions, so that building the command line's parser stays
+fast; the lay-up and method names are repeated here for that reason (tests/test_startup.py checks that they
+match the model's).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from importlib import resources
 
 import numpy as np
 
-from jaxbeam.cases import timoshenko as tb
+from jaxbeam.cli.main import COUNT, Number
 
 DATA_FILE = "timoshenko_tables_4_2_to_4_7.csv"
 COLUMNS = ("ref21", "analytic", "egm", "dtm")
@@ -23,6 +26,9 @@ COLUMNS = ("ref21", "analytic", "egm", "dtm")
 TOLERANCE = {"analytic": 0.002, "ref21": None, "egm": None, "dtm": None}
 _TABLE = {("symmetric", 1): "4.2", ("symmetric", 2): "4.3", ("symmetric", 3): "4.4",
           ("nonsymmetric", 1): "4.5", ("nonsymmetric", 2): "4.6", ("nonsymmetric", 3): "4.7"}
+#: ``sorted(jaxbeam.cases.timoshenko.LAYUPS)`` and ``jaxbeam.cases.timoshenko.METHODS``, without importing it
+LAYUPS = ("nonsymmetric", "symmetric")
+METHODS = ("exact", "galerkin")
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -33,15 +39,16 @@ def register(subparsers) -> argparse.ArgumentParser:
         description="Clamped-free piezo-laminated Timoshenko beam of thesis sec. 4.4.1 with proportional "
         "feedback F11 = G fbar (phi' + s u0'/h0). Prints frequencies in Hz and rad/s.",
     )
-    p.add_argument("--layup", choices=sorted(tb.LAYUPS), default="symmetric",
+    p.add_argument("--layup", choices=LAYUPS, default="symmetric",
                    help="symmetric [PZT/0/90/90/0/PZT] or nonsymmetric [PZT/0/90/0/90/PZT] (top to bottom)")
-    p.add_argument("--gain", type=float, default=0.0, help="proportional feedback gain G (dimensionless)")
-    p.add_argument("--modes", type=int, default=3, help="number of modes (default 3)")
-    p.add_argument("--method", choices=tb.METHODS, default="exact",
+    p.add_argument("--gain", type=Number(float), default=0.0,
+                   help="proportional feedback gain G (dimensionless, either sign)")
+    p.add_argument("--modes", type=COUNT, default=3, help="number of modes (default 3)")
+    p.add_argument("--method", choices=METHODS, default="exact",
                    help="exact (transfer-matrix determinant) or galerkin")
     p.add_argument("--sign", type=int, choices=(1, -1, 0), default=1,
                    help="sign s of the u0' term: +1 thesis Analytic/DTM, -1 Ref. [21]")
-    p.add_argument("--n-terms", type=int, default=20, help="Galerkin functions per field (default 20)")
+    p.add_argument("--n-terms", type=Number(int), default=20, help="Galerkin functions per field (default 20)")
     p.add_argument("--shear-rigid", action="store_true", help="shear-rigid limit A55 -> infinity")
     p.add_argument("--json", action="store_true", help="print JSON (frequencies_hz, frequencies_rad_s, fbar, d11)")
     p.set_defaults(func=run)
@@ -51,6 +58,8 @@ def register(subparsers) -> argparse.ArgumentParser:
 def compute(layup: str, gain: float, modes: int = 3, method: str = "exact", sign: int = 1,
             n_terms: int = 20, shear_rigid: bool = False) -> dict:
     """The CLI's result as a dict (SI): frequencies in Hz and rad/s, f̄ (N m²), D11 (N m²)."""
+    from jaxbeam.cases import timoshenko as tb
+
     beam = tb.timoshenko_beam(layup)
     w = np.asarray(tb.timoshenko_frequencies(beam, gain, modes, method, sign=sign, n_terms=n_terms,
                                              shear_deformation=not shear_rigid))
@@ -102,6 +111,8 @@ def validation_rows() -> list[dict]:
     None for columns reported only). Ours is the exact solution (s = +1, Timoshenko), compared with the
     EGM column through our Galerkin solution (n = 20) and with the other columns through the exact one.
     """
+    from jaxbeam.cases import timoshenko as tb
+
     rows = published_rows()
     n_modes = max(r["mode"] for r in rows)
     cache: dict[tuple[str, float, str], np.ndarray] = {}
