@@ -121,3 +121,31 @@ def test_bad_solver_settings_are_refused():
     d = load_design(ROOT / "examples" / "wing.toml")
     with pytest.raises(ValueError, match="need solver"):
         parse_design({**d.raw, "analysis": {"retained_modes": 6}}, source="x")
+
+
+def test_closed_loop_command_honours_the_recorded_solver(tmp_path, capsys):
+    """`jaxbeam closed-loop optimum.toml` evaluates the way the optimizer did ([analysis] solver), and
+    `--solver full` gives the reference within the reduced model's accuracy."""
+    import json
+
+    import tomli_w
+
+    from jaxbeam.cli import main
+
+    cfg = load_problem(default_problem_path())
+    m = cfg.model
+    table = design_table(m._design(), {"ply_angle": 30.0, "kv": 0.1}, analysis=m.discretisation,
+                         solver=m.solver_choice)
+    path = tmp_path / "optimum.toml"
+    path.write_text(tomli_w.dumps(table))
+    outs = {}
+    for extra in ([], ["--solver", "full"]):
+        assert main(["closed-loop", str(path), "--json", *extra]) == 0
+        outs[extra[-1] if extra else "recorded"] = json.loads(capsys.readouterr().out)
+    assert outs["recorded"]["solver"]["solver"] == "reduced" and outs["full"]["solver"] == {"solver": "full"}
+    red, full = np.array(outs["recorded"]["damping"]), np.array(outs["full"]["damping"])
+    assert red.size == full.size == 6
+    # the error grows towards the truncation (m = 10 for 6 listed modes): measured 2e-14, 2e-11 for modes 1-4, 2e-8 for 5-6
+    np.testing.assert_allclose(red[:4], full[:4], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(red, full, rtol=0, atol=1e-7)
+    assert outs["recorded"]["stable"] and outs["full"]["stable"]

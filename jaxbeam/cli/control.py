@@ -77,17 +77,26 @@ def _load(args, angle: float | None):
 
     warn_dropped(d.beam, model, label)
     st = ControlSettings(gains=gains(kp, kv), lqr=st.lqr, n_terms=n_terms, n_modes=st.n_modes)
+    args.design_solver = d.solver  # the design's [analysis] solver (closed-loop honours it)
     return label, d.beam, layout, st, model
 
 
 def _cmd_closed_loop(args) -> int:
     label, beam, layout, st, model = _load(args, args.ply_angle)
     from jaxbeam.control.closed_loop import mode_labels
+    from jaxbeam.control.reduced import DEFAULT_N_MODES, DEFAULT_N_STATIC
+    from jaxbeam.control.solver import Solver
     from jaxbeam.structure.assembled import assemble_structure
     from jaxbeam.structure.discretisation import Discretisation
 
     sys = assemble_structure(beam, layout, discretisation=Discretisation(model, st.n_terms))  # once, compiled
-    r = sys.closed_loop(st.gains, n_modes=st.n_modes)
+    # --solver, else the design's [analysis] solver (an optimum.toml records the optimizer's), else the full reference
+    solver = Solver(args.solver) if args.solver is not None else (getattr(args, "design_solver", None) or Solver("full"))
+    if solver.name == "reduced":  # retain 4 modes beyond those listed (the rule of optimize.model.WingModel)
+        m = max(solver.retained_modes or DEFAULT_N_MODES, 2 * ((st.n_modes + 5) // 2))
+        solver = Solver("reduced", m, solver.static_orders or DEFAULT_N_STATIC)
+    r = sys.closed_loop(st.gains, n_modes=st.n_modes, solver=solver.name, retained_modes=solver.retained_modes,
+                        static_orders=solver.static_orders)
     labels = mode_labels(sys, st.gains, st.n_modes, model=model)
     osc = np.asarray(r.oscillatory)
     lam = np.asarray(r.eigenvalues)
@@ -95,6 +104,7 @@ def _cmd_closed_loop(args) -> int:
         "design": label,
         "model": model,
         "n_terms": st.n_terms,
+        "solver": solver.as_table(),
         "kp": np.asarray(st.gains.kp).tolist(),
         "kv_s": np.asarray(st.gains.kv).tolist(),
         "c11": float(r.c[0]),
@@ -118,11 +128,13 @@ def _cmd_closed_loop(args) -> int:
     if args.json:
         from jaxbeam.provenance import provenance
 
-        out["provenance"] = provenance("jaxbeam closed-loop", model=model, n_terms=st.n_terms)
+        out["provenance"] = provenance("jaxbeam closed-loop", model=model, n_terms=st.n_terms, solver=solver.name)
         print(json.dumps(out, indent=2))
         return 0
     print(f"{label}: C11 = {out['c11']:.6g} N m/rad, C22 = {out['c22']:.6g} N m/rad, "
-          f"K_p = {out['kp']}, K_v = {out['kv_s']} s, {'stable' if out['stable'] else 'UNSTABLE'}")
+          f"K_p = {out['kp']}, K_v = {out['kv_s']} s, {'stable' if out['stable'] else 'UNSTABLE'}"
+          + ("" if solver.name == "full" else f" (reduced solver: {r.all_eigenvalues.shape[0]} states, "
+             "max Re λ over them only)"))
     print(f"{'mode':>4} {'label':<10} {'Re λ (1/s)':>14} {'ω_d (rad/s)':>14} {'ξ':>10}")
     for i, ((re, im), xi, lab) in enumerate(zip(out["eigenvalues"], out["damping"], out["labels"]), 1):
         print(f"{i:>4} {lab:<10} {re:14.6g} {im:14.6g} {xi:10.5f}")
@@ -209,6 +221,8 @@ def register(subparsers) -> None:
     _add_design_args(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--convergence", action="store_true", help="also report the change from n_terms to n_terms + 2")
+    p.add_argument("--solver", choices=["full", "reduced"], default=None,
+                   help="closed-loop solver (default: the design's [analysis] solver, else full, the 2N-state reference)")
     p.set_defaults(func=_cmd_closed_loop)
 
     p = subparsers.add_parser("gain-sweep", help="tracked frequencies and damping against K_p or K_v (Figs 4.6-4.11)")
