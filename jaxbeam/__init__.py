@@ -13,6 +13,7 @@ below are loaded on first use (PEP 562), all together, so that ``import jaxbeam`
 # Sets the environment (JAX_ENABLE_X64, PJRT_NPROC, BLAS threads, the cache) before anything imports numpy or
 # JAX; where JAX is already imported it applies the same with jax.config at once.
 from jaxbeam import _config  # noqa: I001
+from jaxbeam._lazy import LazyNamespace
 
 # The old flat module paths (jaxbeam.closed_loop, jaxbeam.modes, …) are stubs that forward with a
 # DeprecationWarning (jaxbeam._moved); they import no JAX. Importing them here puts them in sys.modules now: a
@@ -76,43 +77,11 @@ _MODULES = {
     "control_tables": "jaxbeam.design.control_tables",
     "piezo": "jaxbeam.structure.piezo",
 }
-_LAZY = frozenset(_MODULES).union(*_EXPORTS.values())
-for _name in _LAZY & set(globals()):  # stub modules set by the imports above (beam, modes, closed_loop, …)
+_LAZY = LazyNamespace(globals(), "jaxbeam", {"jaxbeam.cases.timoshenko": (), **_EXPORTS}, _MODULES,
+                      before=_config.configure_jax)  # float64 again, in case it was switched off since import
+for _name in _LAZY.names & set(globals()):  # stub modules set by the imports above (beam, modes, closed_loop, …)
     del globals()[_name]
 del _name
-_loaded = False
-
-
-def _load_all() -> None:
-    """Import every module behind the public names at once and bind the names.
-
-    All at once, and under ``jax.ensure_compile_time_eval``: a module imported for the first time inside a
-    user's ``jit`` trace would otherwise build its module-level constants as tracers of that trace.
-    """
-    global _loaded
-    import importlib
-
-    import jax
-
-    _config.configure_jax()  # float64 again, in case someone switched it off between import and first use
-    names = {}
-    with jax.ensure_compile_time_eval():
-        for mod_name in ("jaxbeam.cases.timoshenko", *_EXPORTS, *_MODULES.values()):
-            importlib.import_module(mod_name)
-        for mod_name, attrs in _EXPORTS.items():
-            mod = importlib.import_module(mod_name)
-            names.update({a: getattr(mod, a) for a in attrs})
-        names.update({a: importlib.import_module(m) for a, m in _MODULES.items()})
-    globals().update(names)
-    _loaded = True
-
-
-def __getattr__(name: str):
-    if name in _LAZY and not _loaded:
-        _load_all()
-        return globals()[name]
-    raise AttributeError(f"module 'jaxbeam' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | _LAZY)
+_load_all = _LAZY.load
+__getattr__ = _LAZY.getattr
+__dir__ = _LAZY.dir

@@ -10,6 +10,7 @@ The public names are loaded on first use (PEP 562), all together, like jaxbeam's
 """
 
 import jaxbeam  # noqa: F401  (float64, the CPU deadlock guard, BLAS threads, the cache: no JAX imported)
+from jaxbeam._lazy import LazyNamespace
 
 __all__ = [
     "DesignSpace", "Variable", "WingModel", "Problem", "OptimizeResult", "minimize_optax", "minimize_scipy",
@@ -26,34 +27,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
                             "smooth_min"),
     "optimize.space": ("DesignSpace", "Variable"),
 }
-_LAZY = frozenset().union(*_EXPORTS.values())
-_loaded = False
-
-
-def _load_all() -> None:
-    """Import the modules behind the public names at once (outside any trace: see jaxbeam._load_all)."""
-    global _loaded
-    import importlib
-
-    import jax
-
-    if not jaxbeam._loaded:  # optimize uses jaxbeam's public names (jaxbeam.modes, …)
-        jaxbeam._load_all()
-    names = {}
-    with jax.ensure_compile_time_eval():
-        for mod_name, attrs in _EXPORTS.items():
-            mod = importlib.import_module(mod_name)
-            names.update({a: getattr(mod, a) for a in attrs})
-    globals().update(names)
-    _loaded = True
-
-
-def __getattr__(name: str):
-    if name in _LAZY and not _loaded:
-        _load_all()
-        return globals()[name]
-    raise AttributeError(f"module 'optimize' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | _LAZY)
+# optimize uses jaxbeam's public names (jaxbeam.modes, …): those load first
+_LAZY = LazyNamespace(globals(), "optimize", _EXPORTS, before=jaxbeam._load_all)
+__getattr__ = _LAZY.getattr
+__dir__ = _LAZY.dir

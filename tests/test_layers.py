@@ -13,7 +13,7 @@ PKG = ROOT / "jaxbeam"
 
 #: bottom to top; a module may import (at module level) only from its own layer or those below
 LAYERS = [
-    {"jaxbeam._config", "jaxbeam._pytree", "jaxbeam._validation", "jaxbeam._moved", "jaxbeam.provenance"},
+    {"jaxbeam._config", "jaxbeam._lazy", "jaxbeam._pytree", "jaxbeam._validation", "jaxbeam._moved", "jaxbeam.provenance"},
     {"jaxbeam.io"},
     {"jaxbeam.linalg"},
     {"jaxbeam.structure"},
