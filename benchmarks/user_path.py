@@ -158,6 +158,16 @@ def run(quick: bool = False, log=print) -> dict:
     return res
 
 
+def _counts(per_chunk: list[int]) -> str:
+    """``[7, 0, 0, 0]`` as "7 in its first chunk, 0 in each of the other 3"."""
+    first, rest = per_chunk[0], per_chunk[1:]
+    if not rest:
+        return f"{first} in its only chunk"
+    if not any(rest):
+        return f"{first} in its first chunk, 0 in each of the other {len(rest)}"
+    return f"{first} in its first chunk, then {rest}"
+
+
 def markdown(up: dict) -> list[str]:
     """The "User path" section of RESULTS.md: measured values beside the issue's targets."""
     b, sw = up["bound"], up["sweep"]
@@ -173,15 +183,15 @@ def markdown(up: dict) -> list[str]:
          f"| sweep / bound | {sw['per_bound']:.2f}× | ≥ 1.2× | {yes(sw['per_bound'] >= 1.2)} |",
          f"| sweep's compiled function in-process / bound | {b['forward_designs_per_s'] / b['bound_designs_per_s']:.0%} | | |",
          f"| recompiled after the first chunk in any worker | {'yes' if sw['recompiled_after_first_chunk'] else 'no'} "
-         f"({', '.join(f'{k}: {v}' for k, v in sw['compilations_per_chunk'].items())}) | no | "
+         f"({'; '.join(f'{k}: {_counts(v)}' for k, v in sw['compilations_per_chunk'].items())}) | no | "
          f"{yes(not sw['recompiled_after_first_chunk'])} |"]
     mj = up.get("main_job")
     if mj:
         c, w = mj["cold"], mj["warm"]
         L += [f"| `jaxbeam optimize` (default problem), empty compile cache | {c['wall_s']:.1f} s, "
               f"{c['xla_compilations']} XLA compilations | ≤ 30 s, ≤ 25 | {yes(c['wall_s'] <= 30 and c['xla_compilations'] <= 25)} |",
-              f"| `jaxbeam optimize`, warm cache | {w['wall_s']:.1f} s ({w['xla_compilations']} compiled, "
-              f"{w['cache_hits']} cache hits) | ≤ 10 s | {yes(w['wall_s'] <= 10)} |",
+              f"| `jaxbeam optimize`, warm cache | {w['wall_s']:.1f} s ({w['xla_compilations']} programs, "
+              f"{w['cache_hits']} of them loaded from the cache) | ≤ 10 s | {yes(w['wall_s'] <= 10)} |",
               f"| `jaxbeam optimize`, JAXBEAM_NO_CACHE=1 | {mj['no_cache']['wall_s']:.1f} s | | |"]
     cl = up.get("cli")
     if cl:
