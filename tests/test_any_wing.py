@@ -236,6 +236,7 @@ def test_variables_json_lists_the_wing_parameters(capsys):
 # --- 7. sweep through a design file -----------------------------------------------------------------------
 
 
+@pytest.mark.slow  # > 7 s cold
 def test_sweep_over_a_design_file(tmp_path, wing):
     rc = main(["sweep", str(EXAMPLES / "wing_sweep.toml"), "--out", str(tmp_path), "--no-plots", "--quiet"])
     assert rc == 0

@@ -78,6 +78,7 @@ def test_assembly_is_linear_in_section_constants(box30):
         np.testing.assert_allclose(M3, M1 - 3 * M2, rtol=0, atol=1e-12 * np.abs(M3).max())
 
 
+@pytest.mark.slow  # > 7 s cold
 @pytest.mark.parametrize("seed", [0])
 def test_mass_and_stiffness_spd_over_random_designs(seed):
     checked = 0

@@ -140,7 +140,7 @@ def _objective(path: str, n_terms=6):
     return jax.jit(f), jax.jit(jax.grad(f))
 
 
-@pytest.mark.parametrize("path", ["system", "design"])
+@pytest.mark.parametrize("path", [pytest.param("system", marks=pytest.mark.slow), "design"])  # > 7 s cold each
 def test_gradient_matches_finite_differences_and_is_finite_at_the_diamond(path):
     f, df = _objective(path)
     p = jnp.array([30.0, 0.05, 1e-3])  # the diamond: exact double frequencies at every angle
