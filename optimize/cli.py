@@ -212,14 +212,16 @@ def run_sensitivity(args) -> int:
     d = load_design_from_args(args)
     disc = discretisation_from_args(args, d)
     tab = design_sensitivity(d, n_terms=disc.n_terms, n_modes=args.modes, model=disc.model,
-                             variables=args.variables)
+                             variables=args.variables, solver=args.solver)
     what = "frequencies (rad/s)" + (", damping factors and damped frequencies" if d.piezo is not None else "")
     if args.json:
         out = tab.as_dict()
-        out["provenance"] = provenance("jaxbeam sensitivity", model=disc.model, n_terms=disc.n_terms, design=d.source)
+        out["provenance"] = provenance("jaxbeam sensitivity", model=disc.model, n_terms=disc.n_terms, design=d.source,
+                                       **({"solver": tab.solver} if tab.solver else {}))
         print(json.dumps(out))
     else:
-        print(f"{d.source}: sensitivities of the {args.modes} lowest {what}; {disc.model} model, n_terms = {disc.n_terms}")
+        print(f"{d.source}: sensitivities of the {args.modes} lowest {what}; {disc.model} model, n_terms = {disc.n_terms}"
+              + (f", {tab.solver} closed loop" if tab.solver else ""))
         print(tab.format())
     return 0
 
@@ -255,6 +257,8 @@ def register(sub) -> None:
     p.add_argument("--n-terms", type=Number(int), default=None, help="Galerkin terms per field (default [analysis], else 10)")
     p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"])
     p.add_argument("--modes", type=COUNT, default=4)
+    p.add_argument("--solver", choices=["full", "reduced"], default=None,
+                   help="closed-loop solver of the damping outputs (default: the design's [analysis] solver, else full)")
     p.add_argument("--variables", nargs="+", metavar="NAME",
                    help="variables to differentiate by (default every independent one; see `jaxbeam variables`)")
     p.add_argument("--json", action="store_true")

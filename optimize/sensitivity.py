@@ -32,6 +32,7 @@ class SensitivityTable:
         outputs: output labels (rows), e.g. ``frequencies[0]``; output_values: their values.
         jacobian: ∂y/∂x (rows outputs, columns variables), SI per variable unit.
         normalised: ∂ln y/∂ln x (0 where undefined); normalised_defined: where x ≠ 0 and y ≠ 0.
+        solver: the closed-loop solver of damping outputs (``None`` without them).
     """
 
     variables: list[str]
@@ -41,9 +42,11 @@ class SensitivityTable:
     jacobian: np.ndarray
     normalised: np.ndarray
     normalised_defined: np.ndarray
+    solver: str | None = None
 
     def as_dict(self) -> dict:
         return {
+            **({"solver": self.solver} if self.solver is not None else {}),
             "variables": dict(zip(self.variables, self.values.tolist())),
             "outputs": dict(zip(self.outputs, self.output_values.tolist())),
             "jacobian": {o: dict(zip(self.variables, row.tolist())) for o, row in zip(self.outputs, self.jacobian)},
@@ -120,19 +123,23 @@ def finite_difference_check(
 
 
 def design_sensitivity(design, n_terms: int | None = None, n_modes: int = 4, model: str | None = None,
-                       variables=None) -> SensitivityTable:
+                       variables=None, solver: str | None = None) -> SensitivityTable:
     """:func:`sensitivity` of a loaded :class:`~jaxbeam.design.file.Design` with respect to ``variables`` (default
     every independent parameter, :func:`jaxbeam.design.parameters.independent_names`: per-ply angles and thicknesses,
     section size or vertices, span, host material constants and, with piezo layers, layer thicknesses and
     gains). Outputs: the ``n_modes`` lowest frequencies (rad/s) and, when the design has ``[piezo]``, the
-    closed-loop damping factors and damped frequencies (rad/s) of those modes."""
+    closed-loop damping factors and damped frequencies (rad/s) of those modes, by ``solver`` (default the
+    design's ``[analysis] solver``, else ``"full"``: a single design gets the 2N-state reference, as
+    ``jaxbeam closed-loop`` does)."""
     from jaxbeam.design.parameters import independent_names, parameters
 
     from .model import WingModel
 
-    wm = WingModel.from_design(design, n_frequencies=n_modes, n_terms=n_terms, model=model)
+    if solver is None:
+        solver = design.solver.name if design.solver is not None else "full"
+    wm = WingModel.from_design(design, n_frequencies=n_modes, n_terms=n_terms, model=model, solver=solver)
     names = list(independent_names(design) if variables is None else variables)
     wm.check_names(names)
     vals = {p.name: p.value for p in parameters(design) if p.name in names}
     keys = ("frequencies",) + (("damping", "damped_frequencies") if wm.piezo else ())
-    return sensitivity(wm.outputs, vals, names, keys)
+    return dataclasses.replace(sensitivity(wm, vals, names, keys), solver=wm.solver if wm.piezo else None)

@@ -139,7 +139,9 @@ def wing_vg(wing):
     thickness and its velocity gain), at the design's own values x0. w picks the output, (1, 0) or (0, 1);
     it is traced, not static, so both outputs share the compilation. The central differences reuse its
     value (~10 ms a call) instead of compiling a second, value-only function (~3 s)."""
-    model = WingModel.from_design(wing, n_terms=FEW_TERMS, n_frequencies=2)
+    # the full closed loop, as `jaxbeam sensitivity` evaluates a single design (the reduced one's gradients are
+    # checked in tests/test_reduced.py and on the optimizer's path)
+    model = WingModel.from_design(wing, n_terms=FEW_TERMS, n_frequencies=2, solver="full")
     names = ("wall1_ply_angle_2", "point2_x", "flap_thickness", "kv_flap")
     params = {p.name: p.value for p in parameters(wing)}
     x0 = np.array([params[n] for n in names], np.float64)
@@ -267,6 +269,7 @@ def test_sensitivity_of_damping_matches_finite_differences(capsys, wing_vg):
     res = json.loads(out)
     assert {"frequencies[0]", "damping[0]", "damped_frequencies[0]"} <= set(res["outputs"])
     assert set(res["variables"]) == {"wall1_ply_angle", "kv_flap"}
+    assert res["solver"] == "full" and res["provenance"]["solver"] == "full"  # a single design: the reference
     jac = res["jacobian"]["damping[0]"]["kv_flap"]
     # the same design through the shared jitted model (the design's model, full, at FEW_TERMS): wall 1 is
     # [30]4, so its ply 2 at the design value leaves it as the sensitivity command evaluated it
