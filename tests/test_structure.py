@@ -60,6 +60,7 @@ def test_design_file_discretisation_is_used():
         jaxbeam.assemble_structure(d, default_layout("box-beam"))
 
 
+@pytest.mark.slow  # > 7 s cold
 def test_gradient_through_the_hub_matches_finite_differences():
     lay = default_layout("diamond-wing")
 
