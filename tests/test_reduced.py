@@ -161,3 +161,20 @@ def test_bad_sizes_raise():
         reduced_closed_loop(beam, LAYOUT, g, n_terms=4, n_modes=14, n_keep=3, n_static=2)
     with pytest.raises(ValueError, match="n_static"):
         reduced_closed_loop(beam, LAYOUT, g, n_terms=N_TERMS, n_static=0)
+
+
+@pytest.mark.parametrize("model", ["shearable", pytest.param("full", marks=pytest.mark.slow)])
+def test_reduced_static_tip_flexibility_is_exact(designs, model):
+    """The static-correction basis spans K⁻¹F, so the reduced model's tip flexibility Σ B̃ B̃ᵀ/Ω̃² equals the full
+    one FᵀK⁻¹F = Σ_all B Bᵀ/ω²: a divergence (K + K_p K_C losing definiteness) is decided exactly by the
+    reduced solver (docs/theory.md §8, the stability statement of the user path)."""
+    from jaxbeam.control.reduced import reduced_modes
+
+    def flexibilities(beam, layout):
+        lam, B, _ = modal_inputs(beam, layout, n_terms=N_TERMS, model=model)
+        Om, Bt, _ = reduced_modes(lam, B, n_modes=8, n_static=2)
+        return (B / lam[:, None]).T @ B, (Bt / (Om**2)[:, None]).T @ Bt
+
+    for name, beam, _ in designs[:1] + designs[-1:]:
+        full, red = map(np.asarray, jax.jit(flexibilities)(beam, _layout(beam)))
+        np.testing.assert_allclose(red, full, rtol=1e-9, atol=1e-12 * np.abs(full).max(), err_msg=name)
