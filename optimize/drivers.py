@@ -117,20 +117,13 @@ def compiled(problem: Problem):
     outputs), by ``jax.jacfwd`` (few variables) or ``jax.jacrev`` (few scalars) of the stacked scalars
     [f, f + penalty Σ max(g, 0)², g₁ … g_c] with the outputs as auxiliary data. One trace and one XLA
     compilation serve scipy's ``fun``/``jac``, the constraints and their Jacobian, the history and the report."""
-    sp = problem.space
-
     def scalars(x):
-        vals = sp.values(x)
-        out = problem.model(vals)
-        f = jnp.asarray(problem.objective(out, vals), jnp.float64)
-        g = (jnp.stack([jnp.asarray(c(out, vals), jnp.float64) for c in problem.constraints])
-             if problem.constraints else jnp.zeros((0,)))
-        pen = f + problem.penalty * jnp.sum(jax.nn.relu(g) ** 2)
+        f, pen, g, out = objective_terms(problem, x)
         s = jnp.concatenate([f[None], pen[None], g])
         return s, (s, out)
 
     n_scalars = 2 + len(problem.constraints)
-    jac = jax.jacfwd if sp.size <= n_scalars else jax.jacrev
+    jac = jax.jacfwd if problem.space.size <= n_scalars else jax.jacrev
 
     def value_and_jacobian(x):
         J, (s, out) = jac(scalars, has_aux=True)(x)
@@ -372,16 +365,17 @@ def _optax_step(problem: Problem, optimizer: str, learning_rate: float):
     return jax.jit(jax.vmap(one)), opt
 
 
+def objective_terms(problem: Problem, x):
+    """(f, f + penalty · Σ max(g, 0)², g, outputs) at the design vector x (traceable): the objective, the
+    penalised objective of drivers without constraint handling, the constraints g (feasible ≤ 0)."""
+    vals = problem.space.values(x)
+    out = problem.model(vals)
+    f = jnp.asarray(problem.objective(out, vals), jnp.float64)
+    g = (jnp.stack([jnp.asarray(c(out, vals), jnp.float64) for c in problem.constraints])
+         if problem.constraints else jnp.zeros((0,)))
+    return f, f + problem.penalty * jnp.sum(jax.nn.relu(g) ** 2), g, out
+
+
 def penalised_objective(problem: Problem):
     """The penalised objective as a traceable function of x (not jitted; used inside other transforms)."""
-    sp = problem.space
-
-    def penalised(x):
-        vals = sp.values(x)
-        out = problem.model(vals)
-        f = problem.objective(out, vals)
-        for c in problem.constraints:
-            f = f + problem.penalty * jax.nn.relu(c(out, vals)) ** 2
-        return f
-
-    return penalised
+    return lambda x: objective_terms(problem, x)[1]
