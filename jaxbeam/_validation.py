@@ -8,6 +8,7 @@ Errors are ``ValueError`` naming the offending quantity and its value.
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 
@@ -19,6 +20,12 @@ def concrete(x) -> np.ndarray | None:
         return np.asarray(x, dtype=np.float64)
     except (TypeError, jax.errors.TracerArrayConversionError, jax.errors.ConcretizationTypeError):
         return None
+
+
+def array_module(*args):
+    """numpy for concrete arguments (a constructor then compiles no eager XLA kernels), ``jax.numpy`` when any
+    leaf of ``args`` is a tracer."""
+    return jnp if any(isinstance(a, jax.core.Tracer) for a in jax.tree.leaves(args)) else np
 
 
 def _describe(name: str, arr: np.ndarray) -> str:

@@ -47,7 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxbeam._pytree import pytree_dataclass
-from jaxbeam._validation import concrete, require_finite, require_int_at_least, require_nonnegative
+from jaxbeam._validation import array_module, concrete, require_finite, require_int_at_least, require_nonnegative
 from jaxbeam.dynamics.modes import _field_group_masks, share_out_labels
 from jaxbeam.linalg import cluster_ids, generalized_eigh
 from jaxbeam.structure.assembled import Structure, structure_of
@@ -82,7 +82,7 @@ class Gains:
 
 
 def _per_channel(name: str, value) -> jax.Array:
-    xp = jnp if any(isinstance(a, jax.core.Tracer) for a in jax.tree.leaves(value)) else np  # no eager compiles
+    xp = array_module(value)  # numpy when concrete: no eager compiles
     v = xp.asarray(value, np.float64)
     if v.ndim == 0:
         v = xp.broadcast_to(v, (len(CHANNELS),))

@@ -36,7 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxbeam._pytree import pytree_dataclass
-from jaxbeam._validation import concrete, require_finite, require_positive
+from jaxbeam._validation import array_module, concrete, require_finite, require_positive
 from jaxbeam.structure.materials import Orthotropic, check_admissible, reduced_stiffness
 
 #: Reissner's transverse-shear correction factor k² (eq 2.33; docs/theory.md §2).
@@ -82,7 +82,7 @@ def laminate(
     all plies or one per ply.
     """
     # numpy for concrete inputs (a file's lay-up: no eager XLA compilations), jax.numpy inside a trace
-    xp = jnp if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((angles_deg, ply_thickness, material))) else np
+    xp = array_module(angles_deg, ply_thickness, material)
     ang = xp.atleast_1d(xp.asarray(angles_deg, dtype=np.float64))
     if ang.ndim != 1 or ang.shape[0] < 1:
         raise ValueError(f"angles_deg must be a non-empty 1-D sequence, got shape {ang.shape}")

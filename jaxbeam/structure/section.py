@@ -69,7 +69,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxbeam._pytree import pytree_dataclass
-from jaxbeam._validation import concrete, require_int_at_least
+from jaxbeam._validation import array_module, concrete, require_int_at_least
 from jaxbeam.structure.laminate import (
     Laminate,
     LaminateStiffness,
@@ -125,22 +125,17 @@ class SectionProperties:
 
 def box_points(width, depth) -> jax.Array:
     """Counter-clockwise mid-line corners of a rectangular box, width 2b along x, depth 2d along y (m)."""
-    xp = _xp(width, depth)
+    xp = array_module(width, depth)
     b, d = 0.5 * xp.asarray(width, np.float64), 0.5 * xp.asarray(depth, np.float64)
     return jnp.asarray(xp.stack([xp.stack([b, -d]), xp.stack([b, d]), xp.stack([-b, d]), xp.stack([-b, -d])]))
 
 
 def diamond_points(width, depth) -> jax.Array:
     """Counter-clockwise mid-line corners of a diamond: (±width/2, 0), (0, ±depth/2) (m)."""
-    xp = _xp(width, depth)
+    xp = array_module(width, depth)
     w, d = 0.5 * xp.asarray(width, np.float64), 0.5 * xp.asarray(depth, np.float64)
     z = xp.zeros_like(w)
     return jnp.asarray(xp.stack([xp.stack([w, z]), xp.stack([z, d]), xp.stack([-w, z]), xp.stack([z, -d])]))
-
-
-def _xp(*args):
-    """numpy for concrete arguments (no eager XLA compilations), jax.numpy when any is a tracer."""
-    return jnp if any(isinstance(a, jax.core.Tracer) for a in jax.tree.leaves(args)) else np
 
 
 def _segments_intersect(p1, p2, q1, q2) -> bool:
