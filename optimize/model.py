@@ -40,8 +40,8 @@ import jax
 import jaxbeam
 from jaxbeam.cases.examples import EXAMPLES, N_PLIES
 from jaxbeam.control.closed_loop import adaptive_system, closed_loop_of_system
-from jaxbeam.control.reduced import DEFAULT_N_MODES, DEFAULT_N_STATIC, modal_inputs, reduced_closed_loop_of_modes
-from jaxbeam.control.solver import Solver
+from jaxbeam.control.reduced import DEFAULT_N_STATIC, modal_inputs, reduced_closed_loop_of_modes
+from jaxbeam.control.solver import Solver, retained_modes_for
 from jaxbeam.design.file import example_raw, parse_design
 from jaxbeam.design.parameters import apply, check_names, parameters, unit_of
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation, warn_dropped
@@ -169,7 +169,7 @@ class WingModel:
             return
         k = self.n_frequencies
         if self.retained_modes is None:
-            set_("retained_modes", max(DEFAULT_N_MODES, 2 * ((k + 5) // 2)))
+            set_("retained_modes", retained_modes_for(k))
         if self.static_orders is None:
             set_("static_orders", DEFAULT_N_STATIC)
         m, p = self.retained_modes, self.static_orders

@@ -84,8 +84,8 @@ def _load(args, angle: float | None):
 def _cmd_closed_loop(args) -> int:
     label, beam, layout, st, model = _load(args, args.ply_angle)
     from jaxbeam.control.closed_loop import mode_labels
-    from jaxbeam.control.reduced import DEFAULT_N_MODES, DEFAULT_N_STATIC
-    from jaxbeam.control.solver import Solver
+    from jaxbeam.control.reduced import DEFAULT_N_STATIC
+    from jaxbeam.control.solver import Solver, retained_modes_for
     from jaxbeam.structure.assembled import assemble_structure
     from jaxbeam.structure.discretisation import Discretisation
 
@@ -93,8 +93,8 @@ def _cmd_closed_loop(args) -> int:
     # --solver, else the design's [analysis] solver (an optimum.toml records the optimizer's), else the full reference
     solver = Solver(args.solver) if args.solver is not None else (getattr(args, "design_solver", None) or Solver("full"))
     if solver.name == "reduced":  # retain 4 modes beyond those listed (the rule of optimize.model.WingModel)
-        m = max(solver.retained_modes or DEFAULT_N_MODES, 2 * ((st.n_modes + 5) // 2))
-        solver = Solver("reduced", m, solver.static_orders or DEFAULT_N_STATIC)
+        solver = Solver("reduced", retained_modes_for(st.n_modes, solver.retained_modes),
+                        solver.static_orders or DEFAULT_N_STATIC)
     r = sys.closed_loop(st.gains, n_modes=st.n_modes, solver=solver.name, retained_modes=solver.retained_modes,
                         static_orders=solver.static_orders)
     labels = mode_labels(sys, st.gains, st.n_modes, model=model)

@@ -55,6 +55,16 @@ class Solver:
         return t
 
 
+def retained_modes_for(n_keep: int, at_least: int | None = None) -> int:
+    """The reduced model's default m for ``n_keep`` reported modes: 4 modes beyond them, rounded up to even
+    (the diamond's double pairs stay together), at least ``at_least`` (default
+    :data:`jaxbeam.control.reduced.DEFAULT_N_MODES`, 8). The error grows towards the truncation: at n_terms 8
+    the 5th and 6th of 6 reported modes are within 2e-8 of the full damping with m = 10, the first four within 2e-11."""
+    from jaxbeam.control.reduced import DEFAULT_N_MODES
+
+    return max(DEFAULT_N_MODES if at_least is None else at_least, 2 * ((n_keep + 5) // 2))
+
+
 def parse_solver(table: dict) -> Solver | None:
     """The solver keys of an ``[analysis]`` table (``None`` when it names none)."""
     t = {k: v for k, v in table.items() if k in SOLVER_KEYS}
@@ -67,4 +77,4 @@ def parse_solver(table: dict) -> Solver | None:
     return Solver(t["solver"], **kw)
 
 
-__all__ = ["SOLVERS", "SOLVER_KEYS", "Solver", "parse_solver"]
+__all__ = ["SOLVERS", "SOLVER_KEYS", "Solver", "parse_solver", "retained_modes_for"]
