@@ -118,7 +118,7 @@ def compiled(problem: Problem):
     [f, f + penalty Σ max(g, 0)², g₁ … g_c] with the outputs as auxiliary data. One trace and one XLA
     compilation serve scipy's ``fun``/``jac``, the constraints and their Jacobian, the history and the report."""
     def scalars(x):
-        f, pen, g, out = objective_terms(problem, x)
+        f, pen, g, out = objective_terms(problem, problem.space.values(x))
         s = jnp.concatenate([f[None], pen[None], g])
         return s, (s, out)
 
@@ -365,10 +365,10 @@ def _optax_step(problem: Problem, optimizer: str, learning_rate: float):
     return jax.jit(jax.vmap(one)), opt
 
 
-def objective_terms(problem: Problem, x):
-    """(f, f + penalty · Σ max(g, 0)², g, outputs) at the design vector x (traceable): the objective, the
-    penalised objective of drivers without constraint handling, the constraints g (feasible ≤ 0)."""
-    vals = problem.space.values(x)
+def objective_terms(problem: Problem, vals: dict):
+    """(f, f + penalty · Σ max(g, 0)², g, outputs) at the design values ``vals`` (name → value, e.g.
+    ``problem.space.values(x)``; traceable): the objective, the penalised objective of drivers without
+    constraint handling, and the constraints g (feasible ≤ 0)."""
     out = problem.model(vals)
     f = jnp.asarray(problem.objective(out, vals), jnp.float64)
     g = (jnp.stack([jnp.asarray(c(out, vals), jnp.float64) for c in problem.constraints])
@@ -378,4 +378,4 @@ def objective_terms(problem: Problem, x):
 
 def penalised_objective(problem: Problem):
     """The penalised objective as a traceable function of x (not jitted; used inside other transforms)."""
-    return lambda x: objective_terms(problem, x)[1]
+    return lambda x: objective_terms(problem, problem.space.values(x))[1]

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .callables import unwrap
-from .drivers import OptimizeResult, Problem, evaluator
+from .drivers import OptimizeResult, Problem, evaluator, objective_terms
 
 
 def physical_objective(problem: Problem, value: float) -> tuple[float, str, str]:
@@ -80,11 +80,8 @@ class GridObjective:
         import jax
         import jax.numpy as jnp
 
-        p = self.problem
-        out = p.model(values)
-        f = p.objective(out, values)
-        g = jnp.stack([jnp.asarray(c(out, values)) for c in p.constraints]) if p.constraints else jnp.zeros((1,))
-        res = {"objective": f, "violation": jnp.max(jax.nn.relu(g))}
+        f, _, g, out = objective_terms(self.problem, values)
+        res = {"objective": f, "violation": jnp.max(jax.nn.relu(g), initial=0.0)}
         if "damping" in out:
             res["damping"] = out["damping"]
         return res
