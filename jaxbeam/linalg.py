@@ -1,12 +1,22 @@
 r"""Symmetric and generalized symmetric eigenproblems with derivative rules safe at repeated eigenvalues.
 
-JAX has no generalized ``eigh(K, M)``. We reduce with the Cholesky factor of K (positive definite for a
-clamped beam; docs/theory.md §8 measured it more accurate than reducing with M's factor):
+JAX has no generalized ``eigh(K, M)``. We reduce in two steps (docs/theory.md §8, measured against a
+50-digit mpmath reference of the same float64 matrices by ``benchmarks/conditioning.py``):
 
 .. math::
 
-    K = L L^T,\quad A = L^{-1} M L^{-T},\quad A y = \mu y,\quad \lambda = 1/\mu = \omega^2,\quad
-    x = L^{-T} y / \sqrt{\mu}\ (x^T M x = 1).
+    M = L_M L_M^T,\quad \tilde K = L_M^{-1} K L_M^{-T}\ \text{(mass-normal form)},\qquad
+    \tilde K = L L^T,\quad A = \tilde K^{-1} = L^{-T} L^{-1},\quad A y = \mu y,\quad
+    \lambda = 1/\mu = \omega^2,\quad x = L_M^{-T} y\ (x^T M x = 1).
+
+Why both factors: a slender or thin-walled beam's spectrum spans λ_N/λ_1 = 1e6 … 1e17 (transverse-shear
+and extension modes far above bending). A one-sided reduction loses one end of it: the mass-normal
+``eigh(K̃)`` has absolute error ε·λ_N, so the fundamental frequencies are wrong when λ_N/λ_1 ≳ 1e8; the
+K-factor reduction ``eigh(L_K⁻¹ M L_K⁻ᵀ)`` has absolute error ε·μ_1, so the highest modes come out as
+noise (even μ ≤ 0, λ < 0, NaN frequencies) when λ_N/λ_1 ≳ 1e14. Inverting the mass-normal K̃ keeps both
+ends (measured: lowest four λ to ≤ 2e-8 and all λ to ≤ 2e-4 relative up to λ_N/λ_1 = 8e16). Designs
+whose computed spectrum is not positive and finite, or spans more than :data:`SPREAD_LIMIT`, are beyond
+the resolution of float64 and flagged by :func:`resolved` (the analyses then report status ``invalid``).
 
 Derivative rule (first-order perturbation theory). For A = VΛVᵀ,
 
@@ -27,7 +37,6 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg as jsl
 
 #: eigenvalues with |λ_i − λ_j| ≤ rtol (|λ_i| + |λ_j|) are treated as one degenerate cluster
 DEGENERACY_RTOL = 1e-9
@@ -58,21 +67,49 @@ def _eigh_safe_jvp(primals, tangents):
     return (w, V), (dw, dV)
 
 
+#: largest λ_N/λ_1 (ω_N²/ω_1²) of a generalized eigenproblem treated as resolved in float64: beyond the
+#: largest spread measured accurate by ``benchmarks/conditioning.py`` (docs/theory.md §8)
+SPREAD_LIMIT = 1e17
+
+
+def mass_normal_eigh(Kt: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Eigenpairs of a symmetric positive-definite mass-normal stiffness K̃ (K̃ y = λ y), accurate at both
+    ends of a wide spectrum: solved as the eigenproblem of K̃⁻¹ = L⁻ᵀL⁻¹ (module docstring).
+
+    Returns:
+        ``(lam, Y)``: λ ascending, shape (N,), orthonormal eigenvectors as columns (N, N); NaN when K̃ is
+        not numerically positive definite (see :func:`resolved`).
+    """
+    Li = cholesky_inverse(Kt)
+    A = jnp.swapaxes(Li, -1, -2) @ Li
+    mu, Y = eigh_safe(0.5 * (A + jnp.swapaxes(A, -1, -2)))  # ascending μ = 1/λ → descending λ
+    return 1.0 / mu[..., ::-1], Y[..., ::-1]
+
+
+@jax.jit
 def generalized_eigh(K: jax.Array, M: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """Solve K x = λ M x for symmetric positive-definite K and M.
+    """Solve K x = λ M x for symmetric positive-definite K and M (one pair, (N, N); ``vmap`` for batches).
+
+    Mass-normal form K̃ = L_M⁻¹ K L_M⁻ᵀ, then :func:`mass_normal_eigh` (module docstring).
 
     Returns:
         ``(lam, X)``: eigenvalues λ = ω² ascending, shape (N,), and M-orthonormal eigenvectors as
         columns, shape (N, N). Gradients are finite at repeated eigenvalues (see module docstring).
+        Check :func:`resolved` (``lam``) before trusting the result of an extreme design.
     """
-    Lk = jnp.linalg.cholesky(K)
-    tmp = jsl.solve_triangular(Lk, M, lower=True)  # L⁻¹ M
-    A = jsl.solve_triangular(Lk, jnp.swapaxes(tmp, -1, -2), lower=True)  # L⁻¹ M L⁻ᵀ
-    A = 0.5 * (A + jnp.swapaxes(A, -1, -2))
-    mu, Y = eigh_safe(A)  # ascending μ = 1/λ → descending λ
-    mu, Y = mu[..., ::-1], Y[..., ::-1]
-    X = jsl.solve_triangular(jnp.swapaxes(Lk, -1, -2), Y, lower=False) / jnp.sqrt(mu)[..., None, :]
-    return 1.0 / mu, X
+    Lm = cholesky_inverse(M)
+    Kt = Lm @ K @ jnp.swapaxes(Lm, -1, -2)
+    lam, Y = mass_normal_eigh(0.5 * (Kt + jnp.swapaxes(Kt, -1, -2)))
+    return lam, jnp.swapaxes(Lm, -1, -2) @ Y
+
+
+def resolved(lam: jax.Array) -> jax.Array:
+    """True when an ascending spectrum λ (ω², any batch shape (…, N)) is resolved in float64: every λ finite
+    and positive and λ_N/λ_1 ≤ :data:`SPREAD_LIMIT`. Traceable; no gradient flows through it."""
+    lam = jax.lax.stop_gradient(lam)
+    ok = jnp.all(jnp.isfinite(lam) & (lam > 0), axis=-1)
+    lo, hi = lam[..., 0], lam[..., -1]
+    return ok & (hi <= SPREAD_LIMIT * jnp.where(ok, lo, 1.0))
 
 
 #: blocks of at most this size are factorised by a loop (one compiled body) instead of further splitting

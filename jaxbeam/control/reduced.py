@@ -31,14 +31,16 @@ Modes are selected as :func:`~jaxbeam.control.closed_loop.closed_loop` does
 |λ| ≥ ω_{m+1} (the first truncated frequency) rank last: the reduced model does not resolve them, and a
 heavily damped pseudo-mode (Re λ ≪ −ω_{m+1}) must not displace a physical mode.
 
-**Cost.** For models whose mass matrix is a Kronecker product (the shearable model: M = L μ_f ⊗ G₀), the
-undamped problem is solved in its mass-normal form K̃ = S⁻¹KS⁻ᵀ (:func:`~jaxbeam.structure.galerkin.mass_normal_form`):
-the constant factor of G₀ is folded into the precomputed basis integrals and the design-dependent one is
-an nf×nf (4×4) Cholesky, so there is no N×N factorisation at run time and K̃ comes out of one GEMM; only
-ΦᵀF = Yᵀ(S⁻¹F) is formed, never Φ. Frequencies are then accurate to ~3e-10 relative (ε·ω²_max/ω²₁) rather
-than the ~1e-14 of the K-factor reduction, far below the reduction's own error. Other models, and
-:func:`reduced_closed_loop_of_system` (given M, K), use the K-factor reduction with L⁻¹ by recursive
-blocks (:func:`~jaxbeam.linalg.cholesky_inverse`).
+**Cost and conditioning.** For models whose mass matrix is a Kronecker product (the shearable model:
+M = L μ_f ⊗ G₀), the undamped problem is brought to its mass-normal form K̃ = S⁻¹KS⁻ᵀ
+(:func:`~jaxbeam.structure.galerkin.mass_normal_form`): the constant factor of G₀ is folded into the
+precomputed basis integrals and the design-dependent one is an nf×nf (4×4) Cholesky, so K̃ comes out of one
+GEMM; only ΦᵀF = Yᵀ(S⁻¹F) is formed, never Φ. K̃ is then solved through its inverse
+(:func:`~jaxbeam.linalg.mass_normal_eigh`), which keeps the fundamental frequencies to ~1e-8 relative even
+when ω_N/ω_1 reaches 1e8 (slender, thin-walled spans); ``eigh(K̃)`` itself would lose them at
+ω_N²/ω_1² ≳ 1e8 (docs/theory.md §8). Other models, and :func:`reduced_closed_loop_of_system` (given M, K),
+use :func:`~jaxbeam.linalg.generalized_eigh` with L⁻¹ by recursive blocks
+(:func:`~jaxbeam.linalg.cholesky_inverse`).
 
 **Accuracy** (checked by ``tests/test_reduced.py`` and at run time by ``python -m benchmarks``): on the
 benchmark's random diamond wings with two 1 mm PZT-4 layers, K_v up to 0.5 s (about 5× the first
@@ -80,7 +82,7 @@ from jaxbeam.control.closed_loop import (
     check_gains,
     eigen_summary,
 )
-from jaxbeam.linalg import cholesky_inverse, eigh_safe
+from jaxbeam.linalg import cholesky_inverse, eigh_safe, generalized_eigh, mass_normal_eigh, resolved
 from jaxbeam.structure.beam import Beam
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS
 from jaxbeam.structure.galerkin import get_model, has_kronecker_mass, mass_normal_form
@@ -111,19 +113,10 @@ def _check_sizes(n_dofs: int, n_modes: int, n_keep: int, n_static: int) -> None:
 
 
 def undamped_modal_inputs(K: jax.Array, M: jax.Array, F: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """All natural ω² (ascending, (N,)) and the modal tip rotations ΦᵀF ((N, 2)) of K x = ω² M x.
-
-    The same reduction as :func:`~jaxbeam.linalg.generalized_eigh` (Cholesky factor of K, A = L⁻¹ M L⁻ᵀ,
-    :func:`~jaxbeam.linalg.eigh_safe`), with L⁻¹ formed by :func:`~jaxbeam.linalg.cholesky_inverse` and
-    without forming the eigenvectors: with A y = μ y, Φ = L⁻ᵀ Y diag(μ)^{-1/2}, so
-    ΦᵀF = diag(μ)^{-1/2} Yᵀ (L⁻¹F).
-    """
-    Li = cholesky_inverse(K)
-    A = Li @ M @ Li.T
-    mu, Y = eigh_safe(0.5 * (A + A.T))  # ascending μ = 1/ω²
-    mu, Y = mu[::-1], Y[:, ::-1]
-    lam = 1.0 / mu
-    return lam, (Y.T @ (Li @ F)) * jnp.sqrt(lam)[:, None]
+    """All natural ω² (ascending, (N,)) and the modal tip rotations ΦᵀF ((N, 2)) of K x = ω² M x
+    (:func:`~jaxbeam.linalg.generalized_eigh`: mass-normal form, then the inverse of K̃)."""
+    lam, Phi = generalized_eigh(K, M)
+    return lam, Phi.T @ F
 
 
 def mass_normal_system(
@@ -145,13 +138,13 @@ def modal_inputs(
     """Design → (ω² ascending (N,), ΦᵀF (N, 2), (C11, C22)) of the adaptive beam, the inputs of the reduction.
 
     For models with a Kronecker mass matrix (``"shearable"``) the undamped problem is solved in its
-    mass-normal form (:func:`mass_normal_system`: no run-time Cholesky of the N×N matrices; frequencies to
-    ~3e-10 relative), otherwise by :func:`undamped_modal_inputs` (K-factor reduction) on
+    mass-normal form (:func:`mass_normal_system`: no run-time Cholesky of M) and solved through K̃⁻¹
+    (:func:`~jaxbeam.linalg.mass_normal_eigh`), otherwise by :func:`undamped_modal_inputs` on
     :func:`~jaxbeam.control.closed_loop.adaptive_system`.
     """
     if has_kronecker_mass(model):
         Kt, Ft, c = mass_normal_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
-        lam, Y = eigh_safe(Kt)
+        lam, Y = mass_normal_eigh(Kt)
         return lam, Y.T @ Ft, c
     sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
     lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
@@ -202,7 +195,7 @@ def reduced_state_matrix_of_modes(
 
 
 def reduced_state_matrix(sys: AdaptiveSystem, g: Gains, n_modes: int = DEFAULT_N_MODES, n_static: int = DEFAULT_N_STATIC) -> jax.Array:
-    """:func:`reduced_state_matrix_of_modes` of an assembled system (K-factor reduction)."""
+    """:func:`reduced_state_matrix_of_modes` of an assembled system (:func:`undamped_modal_inputs`)."""
     lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
     return reduced_state_matrix_of_modes(lam, B, sys.c, g, n_modes, n_static)[0]
 
@@ -213,7 +206,8 @@ def reduced_closed_loop_of_modes(
 ) -> ClosedLoop:
     """Reduced closed-loop eigen-analysis from the undamped modal inputs (ω², ΦᵀF, C) (jit/vmap/grad-able).
 
-    Returns a :class:`~jaxbeam.control.closed_loop.ClosedLoop` like the full solution, except that
+    Returns a :class:`~jaxbeam.control.closed_loop.ClosedLoop` like the full solution (status ``invalid``, NaN
+    outputs, when the undamped spectrum is not resolved: :func:`~jaxbeam.linalg.resolved`), except that
     ``all_eigenvalues`` holds the 2m + 4p eigenvalues of the reduced system (``max_real_part`` and
     ``stable`` refer to them); ``open_loop_frequencies`` are all N natural frequencies √ω².
 
@@ -223,14 +217,17 @@ def reduced_closed_loop_of_modes(
     selected ahead of the physical modes.
     """
     _check_sizes(lam.shape[-1], n_modes, n_keep, n_static)
+    ok = resolved(lam)
+    lam = jnp.where(ok, lam, jnp.arange(1.0, lam.shape[-1] + 1))  # double-where: NaN outputs, finite gradients
     A, cut = reduced_state_matrix_of_modes(lam, B, c, g, n_modes, n_static)
-    return ClosedLoop(**eigen_summary(A, n_keep, cutoff=cut), c=c, open_loop_frequencies=jnp.sqrt(lam))
+    return ClosedLoop(**eigen_summary(A, n_keep, cutoff=cut, resolved=ok), c=c,
+                      open_loop_frequencies=jnp.where(ok, jnp.sqrt(lam), jnp.nan))
 
 
 def reduced_closed_loop_of_system(
     sys: AdaptiveSystem, g: Gains, *, n_modes: int = DEFAULT_N_MODES, n_keep: int = 6, n_static: int = DEFAULT_N_STATIC
 ) -> ClosedLoop:
-    """Reduced closed-loop eigen-analysis of an assembled system (K-factor reduction; jit/vmap/grad-able)."""
+    """Reduced closed-loop eigen-analysis of an assembled system (:func:`undamped_modal_inputs`; jit/vmap/grad-able)."""
     lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
     return reduced_closed_loop_of_modes(lam, B, sys.c, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
 
@@ -248,8 +245,8 @@ def reduced_closed_loop_of_design(
 
 @partial(jax.jit, static_argnums=(2, 3, 4))
 def _reduced_of_structure(s, g, n_modes, n_keep, n_static):
-    """Reduced closed loop of an assembled :class:`~jaxbeam.structure.assembled.Structure` (K-factor reduction of its
-    M, K; the design path :func:`reduced_closed_loop` uses the mass-normal form where it applies)."""
+    """Reduced closed loop of an assembled :class:`~jaxbeam.structure.assembled.Structure` (generalized eigenproblem of
+    its M, K; the design path :func:`reduced_closed_loop` uses the structured mass-normal form where it applies)."""
     return reduced_closed_loop_of_system(s, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
 
 
