@@ -49,7 +49,8 @@ import numpy as np
 from jaxbeam._pytree import pytree_dataclass
 from jaxbeam._validation import array_module, concrete, require_finite, require_int_at_least, require_nonnegative
 from jaxbeam.dynamics.modes import _field_group_masks, share_out_labels
-from jaxbeam.linalg import cluster_ids, generalized_eigh
+from jaxbeam.linalg import cluster_ids, generalized_eigh, resolved
+from jaxbeam.status import NON_FINITE, OK, UNRESOLVED, classify
 from jaxbeam.structure.assembled import Structure, structure_of
 from jaxbeam.structure.beam import Beam, check_beam
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation
@@ -197,15 +198,18 @@ def select_modes(lam: jax.Array, n_modes: int, cutoff=None) -> tuple[jax.Array, 
 
 
 def _safe_abs(lam):
+    """|λ| with a zero-safe derivative; NaN stays NaN."""
     r2 = jnp.real(lam) ** 2 + jnp.imag(lam) ** 2
     ok = r2 > 0
-    return jnp.where(ok, jnp.sqrt(jnp.where(ok, r2, 1.0)), 0.0)
+    return jnp.where(ok, jnp.sqrt(jnp.where(ok, r2, 1.0)), jnp.where(jnp.isnan(r2), jnp.nan, 0.0))
 
 
 def damping_factor(lam: jax.Array) -> jax.Array:
-    """ξ = −η/|λ| (eq 4.45); 0 at λ = 0, +1 for a negative real λ, −1 for a positive real (divergent) λ."""
+    """ξ = −η/|λ| (eq 4.45); 0 at λ = 0, +1 for a negative real λ, −1 for a positive real (divergent) λ,
+    NaN for a NaN λ (never laundered into ξ = 0)."""
     a = _safe_abs(lam)
-    return jnp.where(a > 0, -jnp.real(lam) / jnp.where(a > 0, a, 1.0), 0.0)
+    ok = a > 0
+    return jnp.where(ok, -jnp.real(lam) / jnp.where(ok, a, 1.0), jnp.where(jnp.isnan(a), jnp.nan, 0.0))
 
 
 @pytree_dataclass
@@ -222,6 +226,9 @@ class ClosedLoop:
         max_real_part: max Re λ over all eigenvalues, 1/s; > 0 means unstable (e.g. divergence).
         c: (C11, C22), N m/rad.
         open_loop_frequencies: natural frequencies of the adaptive beam at zero gain, rad/s, ascending.
+        status: ``ok`` (0), ``unstable`` (1) or ``invalid`` (2) (:mod:`jaxbeam.status`); when invalid, the
+            selected eigenvalues, damping, damped frequencies and ``max_real_part`` are NaN.
+        invalid_reason: bits of :data:`jaxbeam.status.REASONS` (0 when valid).
     """
 
     eigenvalues: jax.Array
@@ -232,31 +239,52 @@ class ClosedLoop:
     max_real_part: jax.Array
     c: jax.Array
     open_loop_frequencies: jax.Array
+    status: jax.Array
+    invalid_reason: jax.Array
 
     @property
     def stable(self) -> jax.Array:
-        """True unless some eigenvalue has a positive real part (beyond round-off)."""
-        scale = jnp.max(_safe_abs(self.all_eigenvalues))
-        return self.max_real_part <= 1e-9 * scale
+        """True only for status ``ok`` (:mod:`jaxbeam.status`): finite, resolved and no eigenvalue with a
+        positive real part beyond round-off."""
+        return self.status == OK
 
 
-def eigen_summary(A: jax.Array, n_modes: int, cutoff=None) -> dict[str, jax.Array]:
+def eigen_summary(A: jax.Array, n_modes: int, cutoff=None, resolved=True) -> dict[str, jax.Array]:
     """Eigenvalues of a closed-loop state matrix and the first ``n_modes`` selected by key
     (:func:`select_modes`, with its optional ``cutoff``), their damping factors (eq 4.45), damped
-    frequencies and the max real part."""
+    frequencies, the max real part and the status (:mod:`jaxbeam.status`).
+
+    ``resolved``: whether the open-loop eigenproblem behind A was resolved (:func:`jaxbeam.linalg.resolved`).
+    A non-finite eigenvalue or an unresolved problem makes the result ``invalid``: the selected eigenvalues,
+    damping factors, damped frequencies and ``max_real_part`` are then NaN (an explicit mask: XLA's batched
+    max may otherwise turn NaN into −inf).
+    """
     lam_all = jnp.linalg.eigvals(A)
-    lam, osc = select_modes(lam_all, n_modes, cutoff)
+    finite = jnp.isfinite(lam_all)
+    reason = jnp.where(resolved, 0, UNRESOLVED) | jnp.where(jnp.all(finite), 0, NON_FINITE)
+    valid = reason == 0
+    lam_all = jnp.where(finite, lam_all, jnp.nan)
+    re = jnp.real(lam_all)
+    max_re = jnp.max(jnp.where(finite, re, -jnp.inf))
+    scale = jnp.max(jnp.where(finite, _safe_abs(jnp.where(finite, lam_all, 0.0)), 0.0))
+    lam, osc = select_modes(jnp.where(finite, lam_all, 0.0), n_modes, cutoff)
+    lam = jnp.where(valid, lam, jnp.nan)
+    nan = jnp.asarray(jnp.nan)
     return dict(
-        eigenvalues=lam, oscillatory=osc, damping=damping_factor(lam), damped_frequencies=jnp.imag(lam),
-        all_eigenvalues=lam_all, max_real_part=jnp.max(jnp.real(lam_all)),
+        eigenvalues=lam, oscillatory=osc & valid, damping=damping_factor(lam), damped_frequencies=jnp.imag(lam),
+        all_eigenvalues=lam_all, max_real_part=jnp.where(valid, max_re, nan),
+        status=classify(max_re, scale, reason), invalid_reason=reason.astype(jnp.int32),
     )
 
 
 def closed_loop_of_system(sys: AdaptiveSystem, g: Gains, n_modes: int = 6) -> ClosedLoop:
     """Closed-loop eigen-analysis of an assembled :class:`AdaptiveSystem` (jit/vmap/grad-able)."""
-    Om, B = _modal(sys)  # one eigensolve for the state matrix and the open-loop frequencies
-    A = balanced_state_matrix(Om, B, sys.c, g)
-    return ClosedLoop(**eigen_summary(A, n_modes), c=sys.c, open_loop_frequencies=Om)
+    lam, Phi = generalized_eigh(sys.K, sys.M)  # one eigensolve for the state matrix and the open-loop frequencies
+    ok = resolved(lam)
+    Om = jnp.sqrt(jnp.where(ok, lam, 1.0))  # double-where: an unresolved design gives NaN outputs, finite gradients
+    A = balanced_state_matrix(Om, Phi.T @ sys.F, sys.c, g)
+    return ClosedLoop(**eigen_summary(A, n_modes, resolved=ok), c=sys.c,
+                      open_loop_frequencies=jnp.where(ok, Om, jnp.nan))
 
 
 _closed_loop_of_structure = jax.jit(closed_loop_of_system, static_argnames=("n_modes",))

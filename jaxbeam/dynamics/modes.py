@@ -19,7 +19,7 @@ import numpy as np
 
 from jaxbeam._pytree import pytree_dataclass, static_field
 from jaxbeam._validation import require_int_at_least
-from jaxbeam.linalg import cluster_ids, generalized_eigh
+from jaxbeam.linalg import cluster_ids, generalized_eigh, resolved
 from jaxbeam.structure.beam import Beam, check_beam
 from jaxbeam.structure.galerkin import FIELD_GROUP, assemble, basis_values, get_model
 from jaxbeam.structure.section import section_properties
@@ -71,6 +71,12 @@ class Modes:
     @property
     def groups(self) -> tuple[str, ...]:
         return get_model(self.model).groups
+
+    @property
+    def resolved(self) -> jax.Array:
+        """True when the spectrum is finite, positive and within float64 resolution
+        (:func:`jaxbeam.linalg.resolved`); an unresolved design is ``invalid`` (:mod:`jaxbeam.status`)."""
+        return resolved(self.eigenvalues)
 
     @property
     def hz(self) -> jax.Array:
