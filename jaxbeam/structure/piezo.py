@@ -70,7 +70,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxbeam._pytree import pytree_dataclass, static_field
-from jaxbeam._validation import concrete, require_finite, require_positive
+from jaxbeam._validation import array_module, concrete, require_finite, require_positive
 from jaxbeam.structure.beam import Beam
 from jaxbeam.structure.galerkin import TX, TY, basis_values, get_model
 from jaxbeam.structure.laminate import Laminate, ply_interfaces
@@ -362,21 +362,20 @@ def _stack_wall(host: Laminate, layers: Sequence[PiezoLayer]) -> tuple[Laminate,
         if k < n_host:
             plies.append(("host", k))
     plies += [("piezo", lay) for lay in outer]
+    xp = array_module(host, [lay.thickness for lay in layers])  # numpy for a concrete design: no eager XLA ops
     angles, thick, mats, index = [], [], [], {}
     for i, (kind, item) in enumerate(plies):
         if kind == "host":
-            angles.append(host.angles[item])
-            thick.append(host.thicknesses[item])
-            mats.append(jax.tree.map(lambda v, k=item: v[k], host.material))
+            angles.append(xp.asarray(host.angles)[item])
+            thick.append(xp.asarray(host.thicknesses)[item])
+            mats.append(jax.tree.map(lambda v, k=item: xp.asarray(v)[k], host.material))
         else:
-            angles.append(jnp.zeros(()))
-            thick.append(jnp.asarray(item.thickness, jnp.float64))
+            angles.append(xp.zeros(()))
+            thick.append(xp.asarray(item.thickness, np.float64))
             mats.append(item.material.elastic)
             index[item.channel] = i
-    lam = Laminate(
-        angles=jnp.stack(angles), thicknesses=jnp.stack(thick),
-        material=jax.tree.map(lambda *v: jnp.stack([jnp.asarray(x, jnp.float64) for x in v]), *mats),
-    )
+    stack = lambda vs: jnp.asarray(xp.stack([xp.asarray(x, np.float64) for x in vs]))  # noqa: E731
+    lam = Laminate(angles=stack(angles), thicknesses=stack(thick), material=jax.tree.map(lambda *v: stack(v), *mats))
     return lam, index
 
 
