@@ -36,6 +36,7 @@ import functools
 import json
 
 import jax
+import jax.numpy as jnp
 
 import jaxbeam
 from jaxbeam.cases.examples import EXAMPLES, N_PLIES
@@ -44,7 +45,9 @@ from jaxbeam.control.reduced import DEFAULT_N_STATIC, modal_inputs, reduced_clos
 from jaxbeam.control.solver import Solver, retained_modes_for
 from jaxbeam.design.file import example_raw, parse_design
 from jaxbeam.design.parameters import apply, check_names, parameters, unit_of
+from jaxbeam.status import INVALID, OK, UNRESOLVED
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation, warn_dropped
+from jaxbeam.structure.domain import violations
 from jaxbeam.structure.galerkin import get_model
 from jaxbeam.structure.materials import get_material
 from jaxbeam.structure.piezo import adaptive_beam
@@ -271,14 +274,41 @@ class WingModel:
     def gains(self, values: dict):
         return self.parts(values)[2]
 
+    @property
+    def nominal_parts(self):
+        """``(beam, layout, gains)`` of the design as written (concrete, validated): the stand-in that
+        :meth:`outputs` computes on in place of a design outside the domain (double-where pattern)."""
+        with jax.ensure_compile_time_eval():
+            return self.parts({})
+
     def outputs(self, values: dict) -> dict[str, jax.Array]:
-        """Frequencies (rad/s), mass (kg) and, with piezo, damping factors of a design."""
-        b, layout, g = self.parts(values)
+        """Frequencies (rad/s), mass (kg), with piezo damping factors, and the design's ``status`` and
+        ``invalid_reason`` (:mod:`jaxbeam.status`).
+
+        A design outside the physical domain (:func:`jaxbeam.structure.domain.violations`, evaluated on
+        traced values too) or with an unresolved eigenproblem is ``invalid``: every numeric output is NaN.
+        Its numbers are computed on the nominal design instead (:attr:`nominal_parts`), so its gradients
+        are zero, never NaN, and no NaN reaches a batch's valid designs.
+        """
+        parts = self.parts(values)
+        bits = violations(*parts)
+        inside = bits == 0
+        parts = jax.tree.map(lambda x, x0: jnp.where(inside, x, x0), parts, self.nominal_parts)
+        out = self._outputs(*parts)
+        reason = bits | out.pop("invalid_reason")
+        status = jnp.where(inside, out.pop("status"), INVALID).astype(jnp.int32)
+        valid = reason == 0
+        out = {k: jnp.where(valid, v, jnp.nan) for k, v in out.items()}
+        return {**out, "status": status, "invalid_reason": reason}
+
+    def _outputs(self, b, layout, g) -> dict[str, jax.Array]:
         k = self.n_frequencies
         if not self.piezo:
             m = jaxbeam.modes(b, n_terms=self.n_terms, model=self.model)
+            ok = m.resolved
             return {"frequencies": m.frequencies[:k], "mass": b.section().b[0] * b.length,
-                    "mode_vectors": m.vectors[:, :k]}
+                    "mode_vectors": m.vectors[:, :k],
+                    "status": jnp.where(ok, OK, INVALID), "invalid_reason": jnp.where(ok, 0, UNRESOLVED)}
         if self.solver == "reduced":
             lam, B, c = modal_inputs(b, layout, n_terms=self.n_terms, model=self.model)
             cl = reduced_closed_loop_of_modes(lam, B, c, g, n_modes=self.retained_modes, n_keep=k,
@@ -295,4 +325,6 @@ class WingModel:
             "damping": cl.damping,
             "damped_frequencies": cl.damped_frequencies,
             "max_real_part": cl.max_real_part,
+            "status": cl.status,
+            "invalid_reason": cl.invalid_reason,
         }
