@@ -12,6 +12,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+def first_of(mapping):
+    return next(iter(mapping.values()))
+
+
 def _finish(fig, path, title: str = "") -> None:
     """Optional title, tight layout, save at 120 dpi, close."""
     if title:
@@ -20,9 +24,38 @@ def _finish(fig, path, title: str = "") -> None:
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
+def _runs(mask) -> list[tuple[int, int]]:
+    """(first, last) index of each run of True in a 1-D mask."""
+    runs, start = [], None
+    for k, b in enumerate(np.asarray(mask, bool)):
+        if b and start is None:
+            start = k
+        if start is not None and (not b or k == len(mask) - 1):
+            runs.append((start, k if b else k - 1))
+            start = None
+    return runs
+
+
+def shade_status(ax, x, status) -> None:
+    """Shade the x-ranges of a 1-D sweep where the design is unstable (red) or invalid (grey), each band
+    reaching half-way to the neighbouring points, labelled once for the legend. ``status``:
+    :mod:`jaxbeam.status` codes per point (x monotonic)."""
+    x, status = np.asarray(x, float), np.asarray(status, int)
+    if x.size < 2:
+        return
+    mid = 0.5 * (x[1:] + x[:-1])
+    lo = np.concatenate([[x[0] - (mid[0] - x[0])], mid])
+    hi = np.concatenate([mid, [x[-1] + (x[-1] - mid[-1])]])
+    for code, color, label in ((1, "tab:red", "unstable"), (2, "0.55", "invalid")):
+        for n, (i, j) in enumerate(_runs(status == code)):
+            a, b = sorted((lo[i], hi[j]) if x[-1] > x[0] else (hi[i], lo[j]))
+            ax.axvspan(a, b, color=color, alpha=0.15, lw=0, label=label if n == 0 else None)
+
+
 def gain_sweep_figure(sweeps: Mapping[float, object], path, *, title: str = "", n_modes: int = 1):
     """Damped frequencies (rad/s) and damping factors of the first tracked modes against the gain, one
-    curve per ply angle. ``sweeps`` maps ply angle (deg) → :class:`~jaxbeam.control.closed_loop.SweepResult`."""
+    curve per ply angle; gains where the loop is unstable at some angle are shaded red. ``sweeps`` maps ply
+    angle (deg) → :class:`~jaxbeam.control.closed_loop.SweepResult` (all over the same gains)."""
     fig, (ax_w, ax_x) = plt.subplots(1, 2, figsize=(11, 4.2))
     for angle, s in sweeps.items():
         for r in range(min(n_modes, s.eigenvalues.shape[1])):
@@ -30,8 +63,10 @@ def gain_sweep_figure(sweeps: Mapping[float, object], path, *, title: str = "", 
             lab = f"θ = {angle:g}°" + ("" if n_modes == 1 else f", mode {r + 1}")
             ax_w.plot(s.gains, s.damped_frequencies[:, r], ls, label=lab)
             ax_x.plot(s.gains, s.damping[:, r], ls, label=lab)
+    for ax in (ax_w, ax_x):  # gains where any mode grows (e.g. past the divergence K_p), for any angle
+        shade_status(ax, first_of(sweeps).gains, np.max([s.status for s in sweeps.values()], axis=0))
     name = {"kp": "proportional gain $K_p$ (–)", "kv": "velocity gain $K_v$ (s)"}
-    first = next(iter(sweeps.values()))
+    first = first_of(sweeps)
     for ax in (ax_w, ax_x):
         ax.set_xlabel(name.get(first.gain_name, first.gain_name))
         if first.gain_name == "kv" and np.all(first.gains > 0):
@@ -59,4 +94,4 @@ def response_figure(t, histories: Mapping[str, tuple[Sequence[float], Sequence[f
     _finish(fig, path, title)
 
 
-__all__ = ["gain_sweep_figure", "response_figure"]
+__all__ = ["gain_sweep_figure", "response_figure", "shade_status"]

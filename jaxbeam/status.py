@@ -53,6 +53,22 @@ def reasons(bits) -> list[str]:
     return [text for bit, text in REASONS.items() if b & bit]
 
 
+class StatusWarning(UserWarning):
+    """Some evaluated designs are unstable or invalid (the command line prints it as one warning line)."""
+
+
+def warn(status, reason=None, what: str = "designs", detail: str = "") -> bool:
+    """Issue one :class:`StatusWarning` with :func:`summary` when any design is unstable or invalid; returns
+    whether it warned. ``detail`` is appended (e.g. the unstable gain ranges)."""
+    c = counts(status)
+    if not (c["unstable"] or c["invalid"]):
+        return False
+    import warnings
+
+    warnings.warn(summary(status, reason, what) + (f"; {detail}" if detail else ""), StatusWarning, stacklevel=2)
+    return True
+
+
 def counts(status) -> dict[str, int]:
     s = np.asarray(status, dtype=int).ravel()
     return {name: int(np.sum(s == code)) for code, name in enumerate(NAMES)}
@@ -71,4 +87,4 @@ def summary(status, reason=None, what: str = "designs") -> str:
 
 
 __all__ = ["OK", "UNSTABLE", "INVALID", "NAMES", "REASONS", "UNRESOLVED", "NON_FINITE", "STABILITY_RTOL",
-           "classify", "names", "reasons", "counts", "summary"]
+           "classify", "names", "reasons", "counts", "summary", "warn", "StatusWarning"]

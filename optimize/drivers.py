@@ -22,6 +22,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxbeam import status as design_status
+from jaxbeam.status import INVALID, OK, UNSTABLE
+
 from .callables import as_value
 from .space import DesignSpace
 
@@ -191,6 +194,13 @@ def _finish(problem, x, f0, converged, message, iterations, evaluations, history
     residuals = None
     ok = bool(converged)
     msgs = [message]
+    status = int(np.max(outputs["status"])) if "status" in outputs else OK
+    if status == INVALID:
+        ok = False
+        why = "; ".join(design_status.reasons(int(np.max(outputs.get("invalid_reason", 0)))))
+        msgs.append(f"infeasible: the design is invalid ({why or 'no reason recorded'}); its outputs are NaN")
+    elif status == UNSTABLE:
+        msgs.append("the closed loop is unstable at this design (max Re λ > 0)")
     if violation > problem.constraint_tol:
         ok = False
         names = [c.describe() for c, gi in zip(problem.constraints, g) if gi > problem.constraint_tol]
@@ -335,7 +345,7 @@ def minimize_optax(
     xs = np.asarray(jax.vmap(sp.decode)(u))
     ends = [ev(x) for x in xs]
     objs = np.array([e.penalised for e in ends])
-    best = int(np.argmin(objs))
+    best = int(np.argmin(np.where(np.isfinite(objs), objs, np.inf)))  # an invalid start (NaN) is never the best
     starts = [{"x": xs[k].tolist(), "objective": ends[k].objective, "penalised": float(objs[k]),
                "iterations": it, "evaluations": it} for k in range(n_starts)]
     msg = f"optax {optimizer}: {'converged' if converged else 'reached the step limit'} after {it} steps, best of {n_starts} starts"

@@ -22,10 +22,13 @@ def _describe(model, values: dict, names) -> str:
     return ", ".join(f"{n} = {float(values[n]):.4g} {model.link_unit(n)}".rstrip() for n in names)
 
 
-def plot_damping_vs_kv(path, model, values: dict, kvs, xi, names=None):
+def plot_damping_vs_kv(path, model, values: dict, kvs, xi, names=None, status=None):
     """First damping factors ``xi`` (n, modes) against K_v ``kvs`` (n,) s (both channels) at the design
     ``values`` (computed by :func:`optimize.report.damping_vs_kv`); ``names``: the design variables to state
-    in the title (default all of ``values``)."""
+    in the title (default all of ``values``); ``status`` (n,): K_v ranges where the loop is unstable or
+    invalid are shaded (:func:`jaxbeam.plotting.shade_status`)."""
+    from jaxbeam.plotting import shade_status
+
     plt = _plt()
     kv_opt = next((float(values[k]) for k in ("kv", "kv_flap", "kv_chord") if k in values), None)
     xi = np.asarray(xi)
@@ -34,6 +37,8 @@ def plot_damping_vs_kv(path, model, values: dict, kvs, xi, names=None):
         ax.plot(kvs, xi[:, j], label=f"mode {j + 1}")
     if kv_opt is not None:
         ax.axvline(kv_opt, color="k", ls="--", lw=1, label="design K_v")
+    if status is not None:
+        shade_status(ax, kvs, status)
     ax.set_xlabel("K_v, both channels [s]")
     ax.set_ylabel("damping factor ξ [–]")
     others = _describe(model, values, [k for k in (names or values) if not k.startswith("kv")])
@@ -103,10 +108,16 @@ OUTPUT_LABELS = {
 
 def plot_sweep_1d(path, variable, x, results: dict):
     """One panel per output against the swept variable; outputs constant over the sweep are named in the
-    title instead of getting a flat panel. Negative damping (an unstable loop) is marked."""
+    title instead of getting a flat panel. Where the sweep's ``status`` says unstable or invalid the range
+    is shaded (red, grey: :func:`jaxbeam.plotting.shade_status`) and negative damping is marked."""
+    from jaxbeam.plotting import shade_status
+
     plt = _plt()
-    keys = [k for k in results if np.asarray(results[k]).ndim in (1, 2) and k not in ("tracked_order",)]
-    const = [k for k in keys if np.ptp(np.asarray(results[k]), axis=0).max() <= 1e-12 * max(np.abs(results[k]).max(), 1e-300)]
+    keys = [k for k in results if np.asarray(results[k]).ndim in (1, 2)
+            and k not in ("tracked_order", "status", "invalid_reason")]
+    keys = [k for k in keys if np.any(np.isfinite(np.asarray(results[k], float)))] or keys[:1]
+    const = [k for k in keys if np.all(np.isfinite(results[k]))
+             and np.ptp(np.asarray(results[k]), axis=0).max() <= 1e-12 * max(np.abs(results[k]).max(), 1e-300)]
     shown = [k for k in keys if k not in const] or keys[:1]
     fig, axes = plt.subplots(len(shown), 1, figsize=(6.4, 2.6 * len(shown) + 0.4), sharex=True, squeeze=False)
     for ax, k in zip(axes[:, 0], shown):
@@ -116,11 +127,13 @@ def plot_sweep_1d(path, variable, x, results: dict):
             ax.plot(x, v[:, j], label=f"mode {j + 1}" if v.shape[1] > 1 else k)
         ax.set_ylabel(OUTPUT_LABELS.get(k, k))
         ax.grid(alpha=0.3)
-        if k == "damping" and np.nanmin(v) < -1e-9:  # below round-off of an undamped (uncontrolled) mode
+        if "status" in results:
+            shade_status(ax, x, results["status"])
+        if k == "damping" and "status" not in results and np.nanmin(v) < -1e-9:  # no status: mark ξ < 0
             bad = v < -1e-9
             xs = np.broadcast_to(np.asarray(x)[:, None], v.shape)
             ax.plot(xs[bad], v[bad], "x", color="tab:red", ms=7, mew=2, label="ξ < 0: unstable")
-        if v.shape[1] > 1 or k == "damping":
+        if v.shape[1] > 1 or k == "damping" or "status" in results and np.any(np.asarray(results["status"]) != 0):
             ax.legend(fontsize=7, ncol=2)
     axes[-1, 0].set_xlabel(f"{variable.name} [{variable.unit}]")
     if const:

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxbeam import status as design_status
+
 from .callables import unwrap
 from .drivers import OptimizeResult, Problem, evaluator, objective_terms
 
@@ -52,7 +54,8 @@ def grid_objective(problem: Problem, levels, workers: int = 1, progress: bool = 
 
 
 def damping_vs_kv(problem: Problem, values: dict, kv_max: float | None = None, n: int = 60):
-    """(K_v grid (n,) s, damping factors (n, n_frequencies)) at ``values`` with K_v swept on both channels,
+    """(K_v grid (n,) s, damping factors (n, n_frequencies), status (n,): :mod:`jaxbeam.status`) at ``values``
+    with K_v swept on both channels,
     up to ``kv_max`` (default 3× the design's K_v, at least 0.2 s). Served by the grid's compiled function
     when ``kv`` is a variable of the problem; otherwise by a sweep of ``kv`` alone (one more compilation)."""
     from .sweep import SweepSpec, evaluate
@@ -64,10 +67,11 @@ def damping_vs_kv(problem: Problem, values: dict, kv_max: float | None = None, n
     if "kv" in sp.names and not any(k in values for k in ("kv_flap", "kv_chord")):
         pts = np.tile([float(values[name]) for name in sp.names], (n, 1))
         pts[:, sp.names.index("kv")] = kvs
-        return kvs, evaluate(grid_spec(problem), pts)["damping"]
-    fixed = tuple((k, float(v)) for k, v in values.items() if not k.startswith("kv"))
-    spec = SweepSpec(problem.model, ("kv",), ("damping",), fixed, chunk=GRID_CHUNK)
-    return kvs, evaluate(spec, kvs[:, None])["damping"]
+        out = evaluate(grid_spec(problem), pts)
+    else:
+        fixed = tuple((k, float(v)) for k, v in values.items() if not k.startswith("kv"))
+        out = evaluate(SweepSpec(problem.model, ("kv",), ("damping",), fixed, chunk=GRID_CHUNK), kvs[:, None])
+    return kvs, out["damping"], out.get("status", np.zeros(n, int))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,9 +86,31 @@ class GridObjective:
 
         f, _, g, out = objective_terms(self.problem, values)
         res = {"objective": f, "violation": jnp.max(jax.nn.relu(g), initial=0.0)}
-        if "damping" in out:
-            res["damping"] = out["damping"]
+        for k in ("damping", "status"):
+            if k in out:
+                res[k] = out[k]
         return res
+
+
+def _finite_or_none(o):
+    """The report's JSON without NaN/inf (not JSON): a non-finite number becomes null."""
+    if isinstance(o, float):
+        return o if np.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: _finite_or_none(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite_or_none(v) for v in o]
+    return o
+
+
+def _output_line(k, v) -> str:
+    """One 'Outputs' bullet of report.md: status as its name, invalid reasons as text, numbers as arrays."""
+    if k == "status":
+        return f"- status: {', '.join(design_status.names(np.atleast_1d(v)))}"
+    if k == "invalid_reason":
+        why = design_status.reasons(int(np.max(v)))
+        return f"- invalid_reason: {'; '.join(why) if why else 'none'}"
+    return f"- {k}: {np.array2string(np.asarray(v), precision=6)}"
 
 
 def _json_default(o):
@@ -134,7 +160,8 @@ def write_report(
         rep["grid_check"] = {**grid, "best_objective": physical_objective(problem, grid["best_objective"])[0]}
     if extra:
         rep.update(extra)
-    (out / "report.json").write_text(json.dumps(rep, indent=2, default=_json_default))
+    rep = _finite_or_none(json.loads(json.dumps(rep, default=_json_default)))
+    (out / "report.json").write_text(json.dumps(rep, indent=2, allow_nan=False))
     lines = [f"# {title or 'jaxbeam optimisation report'}", "", f"**Problem.** {problem.describe()}", ""]
     lines += [f"**Result.** {'success' if result.success else 'NOT successful'}: {result.message}", ""]
     lines += ["| variable | initial | optimum | unit |", "|---|---|---|---|"]
@@ -156,11 +183,10 @@ def write_report(
         lines += ["", "**Brute-force check.** " + grid["summary"]]
     out0 = e0.outputs
     lines += ["", "Outputs at the initial design:", ""]
-    lines += [f"- {k}: {np.array2string(np.asarray(v), precision=6)}" for k, v in out0.items()]
+    lines += [_output_line(k, v) for k, v in out0.items()]
     if result.outputs:
         lines += ["", "Outputs at the optimum:", ""]
-        for k, v in result.outputs.items():
-            lines.append(f"- {k}: {np.array2string(np.asarray(v), precision=6)}")
+        lines += [_output_line(k, v) for k, v in result.outputs.items()]
     for name in ("convergence.png", "objective_map.png", "damping_vs_kv.png", "impulse_response.png"):
         if (out / name).exists():
             lines += ["", f"![{name}]({name})"]

@@ -37,7 +37,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxbeam import status as design_status
+
 from .callables import as_value
+
+#: per-design outputs every sweep keeps when the model gives them (:mod:`jaxbeam.status`), whatever the keys
+STATUS_KEYS = ("status", "invalid_reason")
 
 _COMPILATIONS = [0]  # lowerings to XLA in this process (a new compilation, or a persistent-cache load)
 _LISTENING = [False]
@@ -85,7 +90,7 @@ def _batched(spec: SweepSpec, sharded: bool = False):
         vals = dict(fixed)
         vals.update({n: x[i] for i, n in enumerate(names)})
         out = spec.model(vals)
-        return {k: out[k] for k in spec.output_keys}
+        return {k: out[k] for k in spec.output_keys + tuple(k for k in STATUS_KEYS if k in out and k not in spec.output_keys)}
 
     f = jax.vmap(one)
     if not sharded:
@@ -180,7 +185,7 @@ def evaluate(
             prog.update(out[spec.output_keys[0]].shape[0])
     if stats is not None:
         stats.update(chunks=len(parts), compilations=counts if devices != "all" else {})
-    return {k: np.concatenate([p[k] for p in parts]) for k in spec.output_keys}
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
 def _run_workers(spec: SweepSpec, chunks: list[np.ndarray], workers: int, timeout: float | None):
@@ -264,13 +269,27 @@ def _columns(variables, samples, results):
 
 
 def save_csv(path, variables, samples, results) -> None:
-    """One row per design: the variables, then every output (vector outputs as ``key_1``, ``key_2``…)."""
+    """One row per design: the variables, then every output (vector outputs as ``key_1``, ``key_2``…);
+    ``status`` as its name (``ok``/``unstable``/``invalid``), ``invalid_reason`` as its integer bits."""
     cols = _columns(variables, np.asarray(samples), results)
+    if "status" in cols:  # right after the variables: the first thing to read about a row
+        front = list(variables) + [k for k in STATUS_KEYS if k in cols]
+        cols = {k: cols[k] for k in front + [k for k in cols if k not in front]}
+        cols["status"] = design_status.names(cols["status"])
+    text = {k: (lambda v: str(v)) if k == "status" else (lambda v: str(int(v))) if k == "invalid_reason"
+            else (lambda v: repr(float(v))) for k in cols}
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for row in zip(*cols.values()):
-            w.writerow([repr(float(v)) for v in row])
+            w.writerow([text[k](v) for k, v in zip(cols, row)])
+
+
+def status_summary(results: dict) -> str | None:
+    """One line of how many designs are ok, unstable and invalid (and why), or ``None`` without a status."""
+    if "status" not in results:
+        return None
+    return design_status.summary(results["status"], results.get("invalid_reason"))
 
 
 def save_npz(path, variables, samples, results) -> None:

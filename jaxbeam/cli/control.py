@@ -11,9 +11,11 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import warnings
 
 import numpy as np
 
+from jaxbeam import status as design_status
 from jaxbeam.cli.main import ANGLE, COUNT, POINTS, Number
 
 #: option types checked before any model is built (jaxbeam.cli.main.check_values); K_p may have either sign
@@ -21,6 +23,12 @@ from jaxbeam.cli.main import ANGLE, COUNT, POINTS, Number
 KP = Number(float)
 KV = Number(float, 0.0, unit="s", why="a negative velocity gain is negative damping")
 T_END = Number(float, 0.0, strict=True, unit="s")
+
+
+def _json_number(x) -> float | None:
+    """A float for JSON, ``None`` (null) for NaN or inf (JSON has no NaN)."""
+    v = float(x)
+    return v if np.isfinite(v) else None
 
 
 def _add_design_args(p: argparse.ArgumentParser, *, many_angles: bool = False) -> None:
@@ -114,9 +122,18 @@ def _cmd_closed_loop(args) -> int:
         "damped_frequencies_rad_s": [float(x) for x in np.asarray(r.damped_frequencies)[osc]],
         "labels": [lab for lab, o in zip(labels, osc) if o],
         "stable": bool(r.stable),
-        "max_real_part": float(r.max_real_part),
+        "status": design_status.NAMES[int(r.status)],
+        "invalid_reason": design_status.reasons(int(r.invalid_reason)),
+        "max_real_part": _json_number(r.max_real_part),
         "non_oscillatory_eigenvalues": [[float(v.real), float(v.imag)] for v in lam[~osc]],
     }
+    if int(r.status) == design_status.UNSTABLE:
+        warnings.warn(f"{label}: the closed loop is UNSTABLE: max Re λ = {float(r.max_real_part):.6g} 1/s > 0"
+                      + ("" if solver.name == "full" else " (over the reduced model's states)"),
+                      design_status.StatusWarning, stacklevel=1)
+    elif int(r.status) == design_status.INVALID:
+        warnings.warn(f"{label}: invalid result ({'; '.join(out['invalid_reason'])}): its numbers are NaN",
+                      design_status.StatusWarning, stacklevel=1)
     conv = None
     if args.convergence:
         from jaxbeam.dynamics.convergence import convergence
@@ -132,7 +149,7 @@ def _cmd_closed_loop(args) -> int:
         print(json.dumps(out, indent=2))
         return 0
     print(f"{label}: C11 = {out['c11']:.6g} N m/rad, C22 = {out['c22']:.6g} N m/rad, "
-          f"K_p = {out['kp']}, K_v = {out['kv_s']} s, {'stable' if out['stable'] else 'UNSTABLE'}"
+          f"K_p = {out['kp']}, K_v = {out['kv_s']} s, {out['status'].upper() if out['status'] != 'ok' else 'stable'}"
           + ("" if solver.name == "full" else f" (reduced solver: {r.all_eigenvalues.shape[0]} states, "
              "max Re λ over them only)"))
     print(f"{'mode':>4} {'label':<10} {'Re λ (1/s)':>14} {'ω_d (rad/s)':>14} {'ξ':>10}")
@@ -173,12 +190,19 @@ def _cmd_gain_sweep(args) -> int:
         sweeps[0.0 if a is None else a] = s
         for k, gval in enumerate(s.gains):
             for r in range(s.eigenvalues.shape[1]):
-                rows.append([0.0 if a is None else a, gval, r + 1, s.damped_frequencies[k, r], s.damping[k, r]])
+                rows.append([0.0 if a is None else a, gval, r + 1, s.damped_frequencies[k, r], s.damping[k, r],
+                             design_status.NAMES[int(s.status[k])]])
+    for a, s in sweeps.items():
+        ranges = s.unstable_ranges()
+        if ranges:
+            where = ", ".join(f"{lo:.6g} … {hi:.6g}" if lo != hi else f"{lo:.6g}" for lo, hi in ranges)
+            design_status.warn(s.status, what=f"gains at θ = {a:g}°" if len(sweeps) > 1 else "gains",
+                               detail=f"unstable for {args.gain} in {where} (shaded red in {args.out})")
     gain_sweep_figure(sweeps, args.out, title=f"{label.split(' ')[0]}: {args.gain} sweep", n_modes=args.modes)
     if args.csv:
         with open(args.csv, "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["ply_angle_deg", args.gain, "mode", "damped_frequency_rad_s", "damping"])
+            w.writerow(["ply_angle_deg", args.gain, "mode", "damped_frequency_rad_s", "damping", "status"])
             w.writerows(rows)
     print(f"wrote {args.out}" + (f" and {args.csv}" if args.csv else ""))
     return 0

@@ -50,7 +50,7 @@ from jaxbeam._pytree import pytree_dataclass
 from jaxbeam._validation import array_module, concrete, require_finite, require_int_at_least, require_nonnegative
 from jaxbeam.dynamics.modes import _field_group_masks, share_out_labels
 from jaxbeam.linalg import cluster_ids, generalized_eigh, resolved
-from jaxbeam.status import NON_FINITE, OK, UNRESOLVED, classify
+from jaxbeam.status import NON_FINITE, OK, UNRESOLVED, UNSTABLE, classify
 from jaxbeam.structure.assembled import Structure, structure_of
 from jaxbeam.structure.beam import Beam, check_beam
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation
@@ -450,6 +450,9 @@ class SweepResult:
             oscillatory mode at the first gain, by eigenvector continuity.
         damping: ξ (G, n_track); damped_frequencies: Im λ, rad/s (G, n_track).
         sorted_frequencies: for comparison, the r-th lowest ω_d at each gain (no tracking), (G, n_track).
+        max_real_part: max Re λ over all 2N eigenvalues at each gain, 1/s (G,); NaN where one is not finite.
+        status: :mod:`jaxbeam.status` code at each gain (G,): ``ok``, ``unstable`` (a growing mode, e.g.
+            divergence past the critical K_p) or ``invalid``.
     """
 
     gain_name: str
@@ -458,6 +461,20 @@ class SweepResult:
     damping: np.ndarray
     damped_frequencies: np.ndarray
     sorted_frequencies: np.ndarray
+    max_real_part: np.ndarray
+    status: np.ndarray
+
+    def unstable_ranges(self) -> list[tuple[float, float]]:
+        """(first, last) gain of each run of consecutive unstable gains."""
+        bad = self.status == UNSTABLE
+        runs, start = [], None
+        for k, b in enumerate(bad):
+            if b and start is None:
+                start = k
+            if start is not None and (not b or k == len(bad) - 1):
+                runs.append((float(self.gains[start]), float(self.gains[k if b else k - 1])))
+                start = None
+        return runs
 
 
 @partial(jax.jit, static_argnames=("which",))
@@ -536,10 +553,15 @@ def gain_sweep(
     check_gains(base)
     As = np.asarray(_sweep_matrices(sys, base, jnp.asarray(vals), which))
     lam, sorted_w = track_modes(As, n_track)
+    w_all = np.linalg.eigvals(As)  # (G, 2N): the stability of every gain, not only of the tracked modes
+    finite = np.all(np.isfinite(w_all), axis=1)
+    max_re = np.where(finite, np.max(np.where(np.isfinite(w_all), w_all.real, -np.inf), axis=1), np.nan)
+    scale = np.max(np.where(np.isfinite(w_all), np.abs(w_all), 0.0), axis=1)
+    status = np.asarray(classify(max_re, scale, np.where(finite, 0, NON_FINITE)))
     return SweepResult(
         gain_name=which, gains=vals, eigenvalues=lam,
         damping=np.asarray(damping_factor(jnp.asarray(lam))), damped_frequencies=lam.imag,
-        sorted_frequencies=sorted_w,
+        sorted_frequencies=sorted_w, max_real_part=max_re, status=status,
     )
 
 
