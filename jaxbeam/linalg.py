@@ -7,16 +7,19 @@ JAX has no generalized ``eigh(K, M)``. We reduce in two steps (docs/theory.md §
 
     M = L_M L_M^T,\quad \tilde K = L_M^{-1} K L_M^{-T}\ \text{(mass-normal form)},\qquad
     \tilde K = L L^T,\quad A = \tilde K^{-1} = L^{-T} L^{-1},\quad A y = \mu y,\quad
-    \lambda = 1/\mu = \omega^2,\quad x = L_M^{-T} y\ (x^T M x = 1).
+    \lambda = 1/\mu = \omega^2\ \text{(low end)},\quad \tilde K y = \lambda y\ \text{(high end)},\quad
+    x = L_M^{-T} y\ (x^T M x = 1).
 
-Why both factors: a slender or thin-walled beam's spectrum spans λ_N/λ_1 = 1e6 … 1e17 (transverse-shear
-and extension modes far above bending). A one-sided reduction loses one end of it: the mass-normal
-``eigh(K̃)`` has absolute error ε·λ_N, so the fundamental frequencies are wrong when λ_N/λ_1 ≳ 1e8; the
-K-factor reduction ``eigh(L_K⁻¹ M L_K⁻ᵀ)`` has absolute error ε·μ_1, so the highest modes come out as
-noise (even μ ≤ 0, λ < 0, NaN frequencies) when λ_N/λ_1 ≳ 1e14. Inverting the mass-normal K̃ keeps both
-ends (measured: lowest four λ to ≤ 2e-8 and all λ to ≤ 2e-4 relative up to λ_N/λ_1 = 8e16). Designs
-whose computed spectrum is not positive and finite, or spans more than :data:`SPREAD_LIMIT`, are beyond
-the resolution of float64 and flagged by :func:`resolved` (the analyses then report status ``invalid``).
+Why: a slender or thin-walled beam's spectrum spans λ_N/λ_1 = 1e4 … 1e18 (transverse-shear and extension
+modes far above bending), and a one-sided solve loses one end of it. ``eigh(K̃)`` has absolute error ε·λ_N,
+so the fundamental frequencies are wrong when λ_N/λ_1 ≳ 1e9; the K-factor reduction
+``eigh(L_K⁻¹ M L_K⁻ᵀ)`` and the inverse K̃⁻¹ have absolute error ε·μ_1, so the highest modes are wrong from
+λ_N/λ_1 ≈ 1e14 (and, for the K-factor reduction, come out with μ ≤ 0 — λ < 0, NaN — beyond ≈ 1e16). The
+two-sided :func:`mass_normal_eigh` takes the low end from K̃⁻¹ and the high end from ``eigh(K̃)``, joined at
+a gap near the geometric middle of the spectrum: measured against a 50-digit mpmath reference of the same
+float64 matrices (``python -m benchmarks.conditioning``, docs/theory.md §8) every λ to ≤ 5e-7 relative up to
+λ_N/λ_1 = 2e18. Spectra that are not positive and finite, or wider than :data:`SPREAD_LIMIT`, are beyond the
+resolution that was measured and flagged by :func:`resolved` (the analyses then report status ``invalid``).
 
 Derivative rule (first-order perturbation theory). For A = VΛVᵀ,
 
@@ -67,30 +70,69 @@ def _eigh_safe_jvp(primals, tangents):
     return (w, V), (dw, dV)
 
 
-#: largest λ_N/λ_1 (ω_N²/ω_1²) of a generalized eigenproblem treated as resolved in float64: beyond the
-#: largest spread measured accurate by ``benchmarks/conditioning.py`` (docs/theory.md §8)
-SPREAD_LIMIT = 1e17
+#: largest λ_N/λ_1 (ω_N²/ω_1²) of a generalized eigenproblem treated as resolved in float64: the largest
+#: spread measured accurate (≤ 5e-7, 2.2e18) by ``benchmarks/conditioning.py``, rounded down (docs/theory.md §8)
+SPREAD_LIMIT = 1e18
 
 
-def mass_normal_eigh(Kt: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """Eigenpairs of a symmetric positive-definite mass-normal stiffness K̃ (K̃ y = λ y), accurate at both
-    ends of a wide spectrum: solved as the eigenproblem of K̃⁻¹ = L⁻ᵀL⁻¹ (module docstring).
-
-    Returns:
-        ``(lam, Y)``: λ ascending, shape (N,), orthonormal eigenvectors as columns (N, N); NaN when K̃ is
-        not numerically positive definite (see :func:`resolved`).
-    """
+def _inverse_eigh(Kt):
+    """λ ascending and Y of K̃ through K̃⁻¹ = L⁻ᵀL⁻¹ (accurate at the low end)."""
     Li = cholesky_inverse(Kt)
     A = jnp.swapaxes(Li, -1, -2) @ Li
     mu, Y = eigh_safe(0.5 * (A + jnp.swapaxes(A, -1, -2)))  # ascending μ = 1/λ → descending λ
     return 1.0 / mu[..., ::-1], Y[..., ::-1]
 
 
+#: below this spread λ_N/λ_1 the inverse solve alone is accurate to ~ε·λ_N/λ_1 ≤ 2e-8 in every mode and no
+#: second eigensolve is used; above it the high end comes from eigh(K̃)
+_JOIN_SPREAD = 1e8
+
+
+def _join_index(lam_low, lam_high):
+    """Where the two-sided solve switches from the inverse (low end) to the direct (high end) eigenpairs:
+    the non-degenerate gap nearest to √(λ_1 λ_N) (where the two solves' errors ε·λ_i/λ_1 and ε·λ_N/λ_i
+    are equal), never inside a cluster, whose vectors must come from one solve; N (no switch) for spectra
+    narrower than :data:`_JOIN_SPREAD`."""
+    lo, hi = jax.lax.stop_gradient(lam_low), jax.lax.stop_gradient(lam_high)
+    tiny = jnp.finfo(lo.dtype).tiny
+    log_lo = jnp.log(jnp.abs(lo) + tiny)
+    log_mid = 0.5 * (log_lo[0] + jnp.log(jnp.abs(hi[-1]) + tiny))
+    est = jnp.where(log_lo < log_mid, log_lo, jnp.log(jnp.abs(hi) + tiny))  # each solve's accurate end
+    gap = est[1:] - est[:-1]  # log(λ_i / λ_{i-1}), i = 1 … N−1
+    distance = jnp.abs(0.5 * (est[1:] + est[:-1]) - log_mid)
+    i = jnp.argmin(jnp.where(gap > 1e-6, distance, jnp.inf)) + 1
+    narrow = 2.0 * (log_mid - log_lo[0]) < jnp.log(_JOIN_SPREAD)
+    return jnp.where(narrow | ~jnp.any(gap > 1e-6), lo.shape[-1], i)
+
+
+def mass_normal_eigh(Kt: jax.Array, *, both_ends: bool = True) -> tuple[jax.Array, jax.Array]:
+    """Eigenpairs of a symmetric positive-definite mass-normal stiffness K̃ (K̃ y = λ y; one matrix, ``vmap``
+    for batches), accurate across a wide spectrum (module docstring).
+
+    The low end comes from K̃⁻¹ = L⁻ᵀL⁻¹ (absolute error ε·μ_1 in μ = 1/λ); with ``both_ends`` (static) the
+    high end comes from ``eigh(K̃)`` itself (absolute error ε·λ_N), the two joined at a gap near the
+    geometric middle of the spectrum (for spectra wider than 1e8; narrower ones need no second solve).
+    ``both_ends=False`` (one eigensolve instead of two) leaves the highest
+    modes with relative error up to ~ε·λ_N/λ_1 (1e-1 at 1e14 for the ``full`` Galerkin model): enough where
+    only the low modes and the span of the rest matter (the reduced closed loop).
+
+    Returns:
+        ``(lam, Y)``: λ ascending, shape (N,), orthonormal eigenvectors as columns (N, N); NaN when K̃ is
+        not numerically positive definite (see :func:`resolved`).
+    """
+    lam, Y = _inverse_eigh(Kt)
+    if not both_ends:
+        return lam, Y
+    lam_hi, Y_hi = eigh_safe(Kt)
+    high = jnp.arange(lam.shape[-1]) >= _join_index(lam, lam_hi)
+    return jnp.where(high, lam_hi, lam), jnp.where(high[None, :], Y_hi, Y)
+
+
 @jax.jit
 def generalized_eigh(K: jax.Array, M: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Solve K x = λ M x for symmetric positive-definite K and M (one pair, (N, N); ``vmap`` for batches).
 
-    Mass-normal form K̃ = L_M⁻¹ K L_M⁻ᵀ, then :func:`mass_normal_eigh` (module docstring).
+    Mass-normal form K̃ = L_M⁻¹ K L_M⁻ᵀ, then :func:`mass_normal_eigh` (both ends; module docstring).
 
     Returns:
         ``(lam, X)``: eigenvalues λ = ω² ascending, shape (N,), and M-orthonormal eigenvectors as

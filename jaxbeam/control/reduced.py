@@ -144,7 +144,7 @@ def modal_inputs(
     """
     if has_kronecker_mass(model):
         Kt, Ft, c = mass_normal_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
-        lam, Y = mass_normal_eigh(Kt)
+        lam, Y = mass_normal_eigh(Kt, both_ends=False)  # the low modes and the span of the rest suffice
         return lam, Y.T @ Ft, c
     sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
     lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
