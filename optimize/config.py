@@ -55,30 +55,75 @@ SWEEP.toml::
     [output]
     keys = ["frequencies"]       # model outputs to keep
     track = false                # 1-D grid only: order modes by eigenvector continuity (veering/crossing)
+
+Checks, all made while the file is parsed, before the model is built (so before anything is compiled), each a
+``ValueError`` naming the file, the table, the key and the value:
+
+- ``[variables]`` bounds (lower and upper) and ``[fixed]`` values lie in each variable's physical domain
+  (:func:`jaxbeam.design.parameters.domain_of`: lengths, widths, depths and thicknesses > 0, ``kv*`` >= 0,
+  angles, coordinates and ``kp*`` finite); a link's bounds or value are mapped through each coefficient onto
+  every member and checked in the member's domain;
+- ``tau``, ``tolerance``, ``learning_rate``, frequency targets and constraint values > 0; counts are integers
+  >= 1 (``seed`` >= 0); ``[model] n_terms`` <= :data:`jaxbeam.structure.discretisation.MAX_N_TERMS`;
+- a grid's points (the product of its levels) and a Latin hypercube's ``n`` <= :data:`optimize.space.MAX_SAMPLES`;
+- ``[run] workers`` <= the machine's CPU cores (each worker is a ~500 MB JAX process) unless ``force``
+  (``--force`` on the command line).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import os
 from pathlib import Path
 
 import numpy as np
 
 from jaxbeam.control.solver import SOLVERS
-from jaxbeam.design.file import load_design
+from jaxbeam.design.file import errors_named, load_design
+from jaxbeam.design.parameters import Domain, check_in_domain, parse_name
 from jaxbeam.design.parameters import unit_of as _unit_of
 from jaxbeam.io.toml import check_keys, integer, number, read_toml
+from jaxbeam.structure.discretisation import parse_n_terms
 from jaxbeam.structure.galerkin import MODELS
 
 from . import objectives as obj
 from .drivers import Problem
 from .model import WingModel
-from .space import DesignSpace, Variable
+from .space import DesignSpace, Variable, check_sample_count
+
+#: domains of the driver's and objective's numbers
+_POSITIVE = Domain(0.0, lower_open=True)
+_NON_NEGATIVE = Domain(0.0)
+_TAU = Domain(0.0, lower_open=True, why="the smooth-min temperature, in damping-factor units")
+_LEARNING_RATE = Domain(0.0, lower_open=True, why="the optax step size; <= 0 does not descend")
 
 
 def unit_of(name: str, model: WingModel | None = None) -> str:
     """The unit of a variable name (a link's is its members')."""
     return model.link_unit(name) if model is not None else _unit_of(name)
+
+
+def _in(where: str, key: str, value, domain: Domain, unit: str = "") -> float:
+    """``[where] key`` as a float in ``domain``, else ``ValueError`` naming the table, key, value and rule."""
+    return domain.check(f"[{where}] {key}", number(where, key, value), unit)
+
+
+# --- workers -------------------------------------------------------------------------------------------------
+
+
+def check_workers(what: str, workers: int, force: bool = False) -> int:
+    """``workers`` unless it exceeds this machine's CPU cores and ``force`` is off (``ValueError`` naming
+    ``what``, e.g. ``"[run] workers"`` or ``"--workers"``): each worker is a separate JAX process of ~500 MB."""
+    cores = os.cpu_count() or 1
+    if workers > cores and not force:
+        setting = f"{what}={workers}" if what.startswith("--") else f"{what} = {workers}"  # an option, or a file's key
+        raise ValueError(f"{setting} exceeds the {cores} CPU cores of this machine (each worker is a ~500 MB "
+                         "JAX process); pass --force to run anyway")
+    return workers
+
+
+# --- [model] and [links] -------------------------------------------------------------------------------------
 
 
 _MODEL_KEYS = ("base", "design", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies", "model", "solver",
@@ -88,14 +133,17 @@ _MODEL_KEYS = ("base", "design", "n_terms", "n_frequencies", "piezo", "piezo_thi
 def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None) -> WingModel:
     """``[model]``: ``base`` (a thesis wing) or ``design`` (a DESIGN.toml path, relative to the problem
     file), the discretisation (``n_terms``, ``model``) overriding the design's ``[analysis]``, ``piezo``,
-    ``n_frequencies``; ``links`` is the parsed ``[links]`` table."""
+    ``n_frequencies``; ``links`` is the parsed ``[links]`` table. Every value is checked before the model
+    (the first thing a problem file builds) is made."""
     t = check_keys("model", t, (), _MODEL_KEYS)
     kw = {}
     if "base" in t and "design" in t:
         raise ValueError(f"[model] gives both base = {t['base']!r} and design = {t['design']!r}; give one")
     if "base" in t:
         kw["base"] = t["base"]
-    for k in ("n_terms", "n_frequencies", "n_plies", "retained_modes", "static_orders"):
+    if "n_terms" in t:
+        kw["n_terms"] = parse_n_terms("model", t["n_terms"])
+    for k in ("n_frequencies", "n_plies", "retained_modes", "static_orders"):
         if k in t:
             kw[k] = integer("model", k, t[k])
     if "piezo" in t:
@@ -103,7 +151,8 @@ def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None
             raise ValueError(f"[model] piezo = {t['piezo']!r} must be true or false")
         kw["piezo"] = t["piezo"]
     if "piezo_thickness" in t:
-        kw["piezo_thickness"] = number("model", "piezo_thickness", t["piezo_thickness"])
+        v = number("model", "piezo_thickness", t["piezo_thickness"])
+        kw["piezo_thickness"] = check_in_domain("piezo_thickness", v, "[model] piezo_thickness")
     if "model" in t:
         if t["model"] not in MODELS:
             raise ValueError(f"[model] model = {t['model']!r} must be one of {sorted(MODELS)}")
@@ -129,7 +178,7 @@ def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None
 
 def parse_links(t) -> dict:
     """``[links]``: ``name = { member = coefficient, … }`` (a new variable setting each member to
-    coefficient × value)."""
+    coefficient × value; coefficients finite)."""
     if not isinstance(t, dict):
         raise ValueError("[links] must be a table of name = { variable = coefficient, ... }")
     out = {}
@@ -137,30 +186,70 @@ def parse_links(t) -> dict:
         where = f"links.{name}"
         if not isinstance(members, dict) or not members:
             raise ValueError(f"[{where}] must be a non-empty table of variable = coefficient")
-        out[name] = tuple((m, number(where, m, c)) for m, c in members.items())
+        out[name] = tuple((m, _in(where, m, c, Domain())) for m, c in members.items())
     return out
 
 
-def parse_variables(t: dict, model: WingModel, extra=()) -> list[tuple[Variable, dict]]:
+# --- [variables] and [fixed]: bounds and values in each variable's domain --------------------------------
+
+
+def _check_domain(name: str, value: float, what: str, links: dict) -> None:
+    """``value`` of variable ``name`` (``what``: e.g. ``"[fixed] width"``) in its physical domain; a link's value
+    is mapped through each coefficient onto its members (a negative coefficient flips an interval, so checking
+    both bounds this way checks the whole interval). Whether the design offers the name is checked once the model
+    is built (:meth:`WingModel.check_names`); a name of no known form is refused here."""
+    if name in links:
+        if len({_unit_of(m) for m, _ in links[name]}) > 1:
+            return  # no one unit for its bounds: WingModel refuses a link that mixes units, naming them
+        for member, c in links[name]:
+            _check_domain(member, c * value, f"{what} = {value!r} sets {member} = {c:g} x {value!r}", {})
+        return
+    try:
+        parse_name(name)
+    except ValueError:
+        raise ValueError(f"{what}: unknown design variable(s) {[name]} (no name of that form; `jaxbeam variables "
+                         "DESIGN.toml` lists a design's)") from None
+    check_in_domain(name, value, what)
+
+
+def _link_unit(name: str, links: dict) -> str:
+    return _unit_of(links[name][0][0]) if name in links else _unit_of(name)
+
+
+def parse_variables(t: dict, links: dict | None = None, extra=()) -> list[tuple[Variable, dict]]:
+    """``[variables]``: ``name = { lower, upper, initial (optional), extra… }`` → ``(Variable, spec)`` pairs,
+    each bound in the variable's physical domain (``links``: the parsed ``[links]``)."""
+    links = links or {}
     if not isinstance(t, dict) or not t:
         raise ValueError("[variables] must define at least one variable: name = { lower = …, upper = … }")
-    model.check_names(list(t))
     out = []
     for name, spec in t.items():
         where = f"variables.{name}"
         spec = check_keys(where, spec, ("lower", "upper"), ("initial",) + tuple(extra))
         init = number(where, "initial", spec["initial"]) if "initial" in spec else None
-        var = Variable(name, number(where, "lower", spec["lower"]), number(where, "upper", spec["upper"]), init,
-                       unit_of(name, model))
+        try:
+            var = Variable(name, number(where, "lower", spec["lower"]), number(where, "upper", spec["upper"]), init,
+                           _link_unit(name, links))
+        except ValueError as err:
+            raise ValueError(f"[{where}] {err}") from None
+        for key in ("lower", "upper"):
+            _check_domain(name, getattr(var, key), f"[{where}] {key}", links)
         out.append((var, spec))
     return out
 
 
-def parse_fixed(t: dict, model: WingModel) -> dict[str, float]:
+def parse_fixed(t: dict, links: dict | None = None) -> dict[str, float]:
+    """``[fixed]``: ``name = value``, each value in the variable's physical domain."""
     if not isinstance(t, dict):
         raise ValueError("[fixed] must be a table of name = value")
-    model.check_names(list(t))
-    return {k: number("fixed", k, v) for k, v in t.items()}
+    out = {}
+    for k, v in t.items():
+        out[k] = number("fixed", k, v)
+        _check_domain(k, out[k], f"[fixed] {k}", links or {})
+    return out
+
+
+# --- [objective] and [[constraints]] -------------------------------------------------------------------------
 
 
 def _modes(where, v) -> tuple[int, ...]:
@@ -169,7 +258,9 @@ def _modes(where, v) -> tuple[int, ...]:
     return tuple(integer(where, "modes", m) - 1 for m in v)
 
 
-def parse_objective(t: dict, model: WingModel):
+def parse_objective(t: dict):
+    """``[objective]`` → ``(objective, target tolerance or None)``; what it needs of the model is checked by
+    :func:`check_objective` once the model is built."""
     t = check_keys("objective", t, ("type",), ("modes", "tau", "targets", "tolerance", "weights", "lower_mode", "upper_mode"))
     kind = t["type"]
     allowed = {
@@ -181,9 +272,8 @@ def parse_objective(t: dict, model: WingModel):
     check_keys("objective", t, ("type",), allowed[kind])
     tol = None
     if kind == "max-min-damping":
-        if not model.piezo:
-            raise ValueError("[objective] max-min-damping needs [model] piezo = true")
-        o = obj.MaximizeMinDamping(_modes("objective", t.get("modes", [1])), number("objective", "tau", t.get("tau", 1e-3)))
+        o = obj.MaximizeMinDamping(_modes("objective", t.get("modes", [1])),
+                                   _in("objective", "tau", t.get("tau", 1e-3), _TAU))
     elif kind == "frequency-placement":
         if "targets" not in t or "modes" not in t:
             raise ValueError("[objective] frequency-placement needs modes and targets")
@@ -191,23 +281,32 @@ def parse_objective(t: dict, model: WingModel):
         if not isinstance(targets, list):
             raise ValueError(f"[objective] targets = {targets!r} must be a list (rad/s)")
         w = t.get("weights")
+        if w is not None and not isinstance(w, list):
+            raise ValueError(f"[objective] weights = {w!r} must be a list, one per mode")
         o = obj.FrequencyPlacement(
-            _modes("objective", t["modes"]), tuple(number("objective", "targets", x) for x in targets),
-            None if w is None else tuple(number("objective", "weights", x) for x in w),
+            _modes("objective", t["modes"]), tuple(_in("objective", "targets", x, _POSITIVE, "rad/s") for x in targets),
+            None if w is None else tuple(_in("objective", "weights", x, _NON_NEGATIVE) for x in w),
         )
-        tol = number("objective", "tolerance", t.get("tolerance", 1e-4))
+        tol = _in("objective", "tolerance", t.get("tolerance", 1e-4), _POSITIVE)
     elif kind == "max-separation":
         o = obj.MaximizeSeparation(integer("objective", "lower_mode", t.get("lower_mode", 1)) - 1,
                                    integer("objective", "upper_mode", t.get("upper_mode", 2)) - 1)
     else:
         o = obj.MinimizeMass()
-    for m in getattr(o, "modes", ()):
-        if m >= model.n_frequencies:
-            raise ValueError(f"[objective] mode {m + 1} exceeds [model] n_frequencies = {model.n_frequencies}")
     return o, tol
 
 
-def parse_constraints(items, model: WingModel) -> tuple:
+def check_objective(o, model: WingModel) -> None:
+    """What the objective needs of the model: piezo layers for damping, modes within ``n_frequencies``."""
+    if isinstance(o, obj.MaximizeMinDamping) and not model.piezo:
+        raise ValueError("[objective] max-min-damping needs [model] piezo = true")
+    for m in getattr(o, "modes", ()):
+        if m >= model.n_frequencies:
+            raise ValueError(f"[objective] mode {m + 1} exceeds [model] n_frequencies = {model.n_frequencies}")
+
+
+def parse_constraints(items) -> tuple:
+    """``[[constraints]]``: frequency floors/ceilings (rad/s, > 0) and a mass budget (kg, > 0)."""
     if not isinstance(items, list):
         raise ValueError("constraints must be an array of tables [[constraints]]")
     out = []
@@ -217,15 +316,25 @@ def parse_constraints(items, model: WingModel) -> tuple:
         kind = c["type"]
         if kind in ("frequency-floor", "frequency-ceiling"):
             mode = integer(where, "mode", c.get("mode", 1)) - 1
-            if mode >= model.n_frequencies:
-                raise ValueError(f"[{where}] mode {mode + 1} exceeds [model] n_frequencies = {model.n_frequencies}")
             cls = obj.FrequencyFloor if kind == "frequency-floor" else obj.FrequencyCeiling
-            out.append(cls(mode, number(where, "value", c["value"])))
+            out.append(cls(mode, _in(where, "value", c["value"], _POSITIVE, "rad/s")))
         elif kind == "mass-budget":
-            out.append(obj.MassBudget(number(where, "value", c["value"])))
+            out.append(obj.MassBudget(_in(where, "value", c["value"], _POSITIVE, "kg")))
         else:
             raise ValueError(f"[{where}] type = {kind!r} must be frequency-floor, frequency-ceiling or mass-budget")
     return tuple(out)
+
+
+def check_constraints(constraints, model: WingModel) -> None:
+    """Every constrained mode within the model's ``n_frequencies``."""
+    for k, c in enumerate(constraints):
+        mode = getattr(c, "mode", None)
+        if mode is not None and mode >= model.n_frequencies:
+            raise ValueError(f"[constraints[{k}]] mode {mode + 1} exceeds [model] n_frequencies = "
+                             f"{model.n_frequencies}")
+
+
+# --- [driver] and [grid] -------------------------------------------------------------------------------------
 
 
 @dataclasses.dataclass(frozen=True)
@@ -241,6 +350,7 @@ _METHODS = ("scipy:SLSQP", "scipy:L-BFGS-B", "scipy:trust-constr", "optax:lbfgs"
 
 
 def parse_driver(t: dict) -> DriverConfig:
+    """``[driver]``: ``method``, ``n_starts`` and ``steps`` (>= 1), ``seed`` (>= 0), ``learning_rate`` (> 0)."""
     t = check_keys("driver", t, (), ("method", "n_starts", "steps", "seed", "learning_rate"))
     kw = {}
     if "method" in t:
@@ -253,8 +363,32 @@ def parse_driver(t: dict) -> DriverConfig:
     if "seed" in t:
         kw["seed"] = integer("driver", "seed", t["seed"], 0)
     if "learning_rate" in t:
-        kw["learning_rate"] = number("driver", "learning_rate", t["learning_rate"])
+        kw["learning_rate"] = _in("driver", "learning_rate", t["learning_rate"], _LEARNING_RATE)
     return DriverConfig(**kw)
+
+
+def _grid_size(where: str, levels) -> None:
+    """The grid of ``levels`` (one count per variable) within :data:`optimize.space.MAX_SAMPLES` points."""
+    check_sample_count(math.prod(levels), f"{where} levels = {' x '.join(map(str, levels))}")
+
+
+def parse_grid(t, n_variables: int) -> tuple[int, ...]:
+    """``[grid] levels``: one count (>= 1) for every variable, or a list of counts (one per variable:
+    :func:`check_grid`), within :data:`optimize.space.MAX_SAMPLES` points."""
+    g = check_keys("grid", t, ("levels",))
+    lv = g["levels"]
+    levels = tuple(integer("grid", "levels", v, 1) for v in (lv if isinstance(lv, list) else [lv] * n_variables))
+    _grid_size("[grid]", levels)
+    return levels
+
+
+def check_grid(levels: tuple[int, ...] | None, n_variables: int) -> None:
+    """One grid level per variable."""
+    if levels is not None and len(levels) != n_variables:
+        raise ValueError(f"[grid] levels = {list(levels)} needs one entry per variable ({n_variables})")
+
+
+# --- PROBLEM.toml --------------------------------------------------------------------------------------------
 
 
 @dataclasses.dataclass(frozen=True)
@@ -267,27 +401,34 @@ class ProblemConfig:
 
 
 def parse_problem(data: dict, source: str = "<dict>", base_dir: Path | None = None) -> ProblemConfig:
-    check_keys("problem file", data, ("model", "variables", "objective"), ("fixed", "constraints", "driver", "grid", "links"))
-    model = parse_model(data["model"], base_dir, parse_links(data.get("links", {})))
-    variables = [v for v, _ in parse_variables(data["variables"], model)]
-    fixed = parse_fixed(data.get("fixed", {}), model)
-    objective, tol = parse_objective(data["objective"], model)
-    constraints = parse_constraints(data.get("constraints", []), model)
-    driver = parse_driver(data.get("driver", {}))
-    levels = None
-    if "grid" in data:
-        g = check_keys("grid", data["grid"], ("levels",))
-        lv = g["levels"]
-        levels = tuple(integer("grid", "levels", v, 1) for v in (lv if isinstance(lv, list) else [lv] * len(variables)))
-        if len(levels) != len(variables):
-            raise ValueError(f"[grid] levels = {lv!r} needs one entry per variable ({len(variables)})")
-    space = DesignSpace.create(variables, fixed)
-    problem = Problem(space, model, objective, constraints, target_tolerance=tol)
+    """Validate a parsed PROBLEM.toml: every table is parsed and checked before the model is built (the
+    module docstring lists the checks); every ``ValueError`` names ``source``."""
+    with errors_named(source):
+        check_keys("problem file", data, ("model", "variables", "objective"),
+                   ("fixed", "constraints", "driver", "grid", "links"))
+        links = parse_links(data.get("links", {}))
+        variables = [v for v, _ in parse_variables(data["variables"], links)]
+        fixed = parse_fixed(data.get("fixed", {}), links)
+        objective, tol = parse_objective(data["objective"])
+        constraints = parse_constraints(data.get("constraints", []))
+        driver = parse_driver(data.get("driver", {}))
+        levels = parse_grid(data["grid"], len(variables)) if "grid" in data else None
+        model = parse_model(data["model"], base_dir, links)
+        model.check_names([v.name for v in variables])
+        model.check_names(list(fixed))
+        check_objective(objective, model)
+        check_constraints(constraints, model)
+        check_grid(levels, len(variables))
+        space = DesignSpace.create(variables, fixed)
+        problem = Problem(space, model, objective, constraints, target_tolerance=tol)
     return ProblemConfig(problem, model, driver, levels, source)
 
 
 def load_problem(path) -> ProblemConfig:
     return parse_problem(read_toml(path), str(path), Path(path).parent)
+
+
+# --- SWEEP.toml ----------------------------------------------------------------------------------------------
 
 
 @dataclasses.dataclass(frozen=True)
@@ -303,36 +444,52 @@ class SweepConfig:
     track: bool = False
 
 
-def parse_sweep(data: dict, source: str = "<dict>", base_dir: Path | None = None) -> SweepConfig:
-    check_keys("sweep file", data, ("model", "variables"), ("fixed", "sampling", "run", "output", "links"))
-    model = parse_model(data["model"], base_dir, parse_links(data.get("links", {})))
-    parsed = parse_variables(data["variables"], model, extra=("levels",))
-    fixed = parse_fixed(data.get("fixed", {}), model)
-    space = DesignSpace.create([v for v, _ in parsed], fixed)
-    s = check_keys("sampling", data.get("sampling", {}), (), ("method", "n", "seed"))
-    method = s.get("method", "grid")
-    axes = None
-    if method == "grid":
-        levels = [integer(f"variables.{v.name}", "levels", spec.get("levels", 11)) for v, spec in parsed]
-        samples, axes = space.grid(levels)
-    elif method == "lhs":
-        samples = space.latin_hypercube(integer("sampling", "n", s.get("n", 1000)), integer("sampling", "seed", s.get("seed", 0), 0))
-    else:
-        raise ValueError(f"[sampling] method = {method!r} must be 'grid' or 'lhs'")
-    r = check_keys("run", data.get("run", {}), (), ("chunk", "workers"))
-    o = check_keys("output", data.get("output", {}), (), ("keys", "track"))
-    keys = o.get("keys", ["frequencies"])
-    track = o.get("track", False)
-    if not isinstance(track, bool):
-        raise ValueError(f"[output] track = {track!r} must be true or false")
-    if track and (len(parsed) != 1 or method != "grid" or model.piezo):
-        raise ValueError("[output] track = true needs a 1-D grid sweep of the free-vibration model (piezo = false)")
-    allowed = {"frequencies", "mass"} | ({"damping", "damped_frequencies", "max_real_part"} if model.piezo else set())
-    if not isinstance(keys, list) or not keys or any(k not in allowed for k in keys):
-        raise ValueError(f"[output] keys = {keys!r} must be a non-empty list from {sorted(allowed)}")
-    return SweepConfig(model, space, samples, axes, integer("run", "chunk", r.get("chunk", 1024)),
-                       integer("run", "workers", r.get("workers", 1)), tuple(keys), source, track)
+def parse_sweep(data: dict, source: str = "<dict>", base_dir: Path | None = None, force: bool = False) -> SweepConfig:
+    """Validate a parsed SWEEP.toml and draw its samples: every table is parsed and checked (the sample count
+    among them) before the model is built or a sample drawn; ``force`` allows ``[run] workers`` above the CPU
+    core count. Every ``ValueError`` names ``source``."""
+    with errors_named(source):
+        check_keys("sweep file", data, ("model", "variables"), ("fixed", "sampling", "run", "output", "links"))
+        links = parse_links(data.get("links", {}))
+        parsed = parse_variables(data["variables"], links, extra=("levels",))
+        fixed = parse_fixed(data.get("fixed", {}), links)
+        s = check_keys("sampling", data.get("sampling", {}), (), ("method", "n", "seed"))
+        method = s.get("method", "grid")
+        if method == "grid":
+            levels = [integer(f"variables.{v.name}", "levels", spec.get("levels", 11)) for v, spec in parsed]
+            _grid_size("[variables]", levels)
+        elif method == "lhs":
+            n = integer("sampling", "n", s.get("n", 1000))
+            check_sample_count(n, f"[sampling] n = {n}")
+            seed = integer("sampling", "seed", s.get("seed", 0), 0)
+        else:
+            raise ValueError(f"[sampling] method = {method!r} must be 'grid' or 'lhs'")
+        r = check_keys("run", data.get("run", {}), (), ("chunk", "workers"))
+        chunk = integer("run", "chunk", r.get("chunk", 1024))
+        workers = check_workers("[run] workers", integer("run", "workers", r.get("workers", 1)), force)
+        o = check_keys("output", data.get("output", {}), (), ("keys", "track"))
+        keys = o.get("keys", ["frequencies"])
+        track = o.get("track", False)
+        if not isinstance(track, bool):
+            raise ValueError(f"[output] track = {track!r} must be true or false")
+        model = parse_model(data["model"], base_dir, links)
+        model.check_names([v.name for v, _ in parsed])
+        model.check_names(list(fixed))
+        if track and (len(parsed) != 1 or method != "grid" or model.piezo):
+            raise ValueError("[output] track = true needs a 1-D grid sweep of the free-vibration model (piezo = false)")
+        closed_loop = {"damping", "damped_frequencies", "max_real_part"}
+        allowed = {"frequencies", "mass"} | (closed_loop if model.piezo else set())
+        if not isinstance(keys, list) or not keys or any(k not in allowed for k in keys):
+            raise ValueError(f"[output] keys = {keys!r} must be a non-empty list from {sorted(allowed)}")
+        space = DesignSpace.create([v for v, _ in parsed], fixed)
+        axes = None
+        if method == "grid":
+            samples, axes = space.grid(levels)
+        else:
+            samples = space.latin_hypercube(n, seed)
+    return SweepConfig(model, space, samples, axes, chunk, workers, tuple(keys), source, track)
 
 
-def load_sweep(path) -> SweepConfig:
-    return parse_sweep(read_toml(path), str(path), Path(path).parent)
+def load_sweep(path, force: bool = False) -> SweepConfig:
+    """Read and validate a SWEEP.toml (``force``: allow ``[run] workers`` above the CPU core count)."""
+    return parse_sweep(read_toml(path), str(path), Path(path).parent, force)

@@ -9,18 +9,33 @@ vector ``u`` with the smooth bijection
     x = \ell + (h - \ell)\,\sigma(u),\qquad \sigma(u) = \frac{1}{1 + e^{-u}},
 
 whose inverse is ``u = logit((x − ℓ)/(h − ℓ))``. Sampling: uniform, Latin hypercube (scipy.stats.qmc)
-and full-factorial grids, all seeded.
+and full-factorial grids, all seeded. Every sample set is held in memory, so at most :data:`MAX_SAMPLES`
+designs are drawn (checked before any is materialised).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import itertools
+import math
 from collections.abc import Mapping, Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+#: most designs one sample set may hold: they are materialised in memory (10 million designs of d variables take
+#: 80·d MB, and their outputs more); streaming larger sets belongs to a future Dask engine
+MAX_SAMPLES = 10_000_000
+
+
+def check_sample_count(n: int, what: str = "sample count") -> int:
+    """``n`` if 1 <= ``n`` <= :data:`MAX_SAMPLES`, else ``ValueError`` naming ``what``, the count and the limit."""
+    if n < 1:
+        raise ValueError(f"{what}: {n} designs; need at least 1")
+    if n > MAX_SAMPLES:
+        raise ValueError(f"{what}: {n:,} designs exceed MAX_SAMPLES = {MAX_SAMPLES:,} (samples are held in memory; "
+                         "streaming larger sets belongs to a future Dask engine)")
+    return int(n)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,12 +146,14 @@ class DesignSpace:
 
     # --- sampling ---
     def sample_uniform(self, n: int, seed: int = 0) -> np.ndarray:
+        check_sample_count(n, f"uniform sample n = {n}")
         rng = np.random.default_rng(seed)
         return self.lower + (self.upper - self.lower) * rng.random((n, self.size))
 
     def latin_hypercube(self, n: int, seed: int = 0) -> np.ndarray:
         from scipy.stats import qmc
 
+        check_sample_count(n, f"Latin hypercube n = {n}")
         unit = qmc.LatinHypercube(d=self.size, seed=seed).random(n)
         return qmc.scale(unit, self.lower, self.upper)
 
@@ -145,6 +162,8 @@ class DesignSpace:
         lv = [levels] * self.size if isinstance(levels, int) else list(levels)
         if len(lv) != self.size or any(k < 1 for k in lv):
             raise ValueError(f"levels={levels!r}: need one positive count per variable {self.names}")
+        check_sample_count(math.prod(lv), f"grid levels = {' x '.join(map(str, lv))}")
         axes = [np.linspace(v.lower, v.upper, k) if k > 1 else np.array([v.start]) for v, k in zip(self.variables, lv)]
-        pts = np.array(list(itertools.product(*axes)), dtype=np.float64)
+        # row-major (the last variable fastest), as itertools.product orders them
+        pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, self.size).astype(np.float64)
         return pts, axes

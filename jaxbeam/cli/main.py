@@ -85,6 +85,21 @@ ANGLE = Number(float)  # deg, any sign
 COUNT = Number(int, 1)
 POINTS = Number(int, 2)
 WORKERS = Number(int, 1)
+#: = jaxbeam.structure.discretisation.MAX_N_TERMS (importing it would import JAX; tests/test_bad_inputs.py checks
+#: that the two agree)
+MAX_N_TERMS = 40
+
+
+def check_n_terms(args) -> None:
+    """``ValueError`` when the command's ``--n-terms`` (any subcommand that has one) is outside [1, MAX_N_TERMS]."""
+    n = getattr(args, "n_terms", None)
+    if n is None:
+        return
+    if n < 1:
+        raise ValueError(f"--n-terms={n} must be >= 1")
+    if n > MAX_N_TERMS:
+        raise ValueError(f"--n-terms={n} exceeds MAX_N_TERMS = {MAX_N_TERMS} (Galerkin terms per field; beyond it "
+                         "the matrices stop being a beam model and become a memory problem)")
 
 
 def check_values(parser: argparse.ArgumentParser, args) -> None:
@@ -314,8 +329,10 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "n_terms", 1) is not None and getattr(args, "n_terms", 1) < 1:
-        parser.exit(2, f"jaxbeam: error: --n-terms={args.n_terms} must be >= 1\n")
+    try:
+        check_n_terms(args)
+    except ValueError as err:  # a usage error, like argparse's own (SystemExit 2)
+        parser.exit(2, f"jaxbeam: error: {err}\n")
     plain = warnings.formatwarning  # one line per warning while the command runs, restored after
     warnings.formatwarning = lambda msg, cat, *a, **k: f"jaxbeam: warning: {msg}\n"
     try:

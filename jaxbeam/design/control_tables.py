@@ -40,7 +40,7 @@ from jaxbeam._validation import require_int_at_least
 from jaxbeam.control.closed_loop import Gains, gains
 from jaxbeam.control.lqr import LQRWeights, lqr_weights
 from jaxbeam.io.toml import check_keys, number
-from jaxbeam.structure.discretisation import DEFAULT_N_TERMS
+from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, parse_n_terms
 from jaxbeam.structure.materials import Orthotropic
 from jaxbeam.structure.piezo import (
     CHANNELS,
@@ -139,7 +139,7 @@ def parse_control(table: dict) -> ControlSettings:
     lq = table.get("lqr", {})
     check_keys("control.lqr", lq, (), tuple(sorted(_LQR_KEYS)))
     w = lqr_weights(**{k: number("control.lqr", k, v) for k, v in lq.items()})
-    n_terms = require_int_at_least("n_terms", table.get("n_terms", DEFAULT_N_TERMS), 1)
+    n_terms = parse_n_terms("control", table.get("n_terms", DEFAULT_N_TERMS))
     n_modes = require_int_at_least("n_modes", table.get("n_modes", 6), 1)
     return ControlSettings(gains=g, lqr=w, n_terms=n_terms, n_modes=n_modes)
 

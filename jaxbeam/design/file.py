@@ -28,6 +28,7 @@ installed (piezoelectric layers and feedback gains).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from pathlib import Path
 from typing import Any
@@ -76,16 +77,35 @@ class Design:
         return self.control.gains if self.control is not None else gains()
 
 
+@contextlib.contextmanager
+def errors_named(source: str):
+    """Re-raise a ``ValueError`` of the block with ``source`` (a file name) in front: ``"DESIGN.toml: [beam] …"``
+    (once: a message that already starts with it is passed on as is)."""
+    try:
+        yield
+    except ValueError as err:
+        if str(err).startswith(f"{source}: "):
+            raise
+        raise ValueError(f"{source}: {err}") from err
+
+
 def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
-    """Validate a parsed DESIGN.toml dictionary and build the design."""
+    """Validate a parsed DESIGN.toml dictionary and build the design; every ``ValueError`` names ``source``."""
+    with errors_named(source):
+        return _parse_design(data, source)
+
+
+def _parse_design(data: dict[str, Any], source: str) -> Design:
     if not isinstance(data, dict):
         raise ValueError("a design must be a TOML table")
     unknown = sorted(set(data) - _TOP)
     if unknown:
-        raise ValueError(f"unknown top-level key(s) {unknown} in {source}; allowed: {sorted(_TOP)}")
+        raise ValueError(f"unknown top-level key(s) {unknown}; allowed: {sorted(_TOP)}")
     for k in ("section", "laminate", "beam"):
         if k not in data:
-            raise ValueError(f"missing table [{k}] in {source}")
+            raise ValueError(f"missing table [{k}]")
+    # the discretisation first: a size beyond its limits is refused before any part of the model is built
+    analysis, solver = _parse_analysis(data["analysis"]) if "analysis" in data else (None, None)
 
     materials = dict(MATERIALS)
     user_mats = data.get("materials", {})
@@ -97,9 +117,13 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
         materials[name] = orthotropic(**{k: number(where, k, table[k]) for k in _MATERIAL_KEYS})
 
     sec = data["section"]
-    if not isinstance(sec, dict) or "shape" not in sec:
+    if not isinstance(sec, dict):
+        raise ValueError(f"section = {sec!r} must be a table [section] with shape = one of {sorted(_SECTION_KEYS)}")
+    if "shape" not in sec:
         raise ValueError("missing key(s) ['shape'] in [section]")
     shape = sec["shape"]
+    if not isinstance(shape, str):
+        raise ValueError(f"[section] shape = {shape!r} must be a string, one of {sorted(_SECTION_KEYS)}")
     if shape not in _SECTION_KEYS:
         raise ValueError(f"[section] shape = {shape!r} must be one of {sorted(_SECTION_KEYS)}")
     check_keys("section", sec, _SECTION_KEYS[shape])
@@ -129,18 +153,20 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
             piezo = control_design.parse_piezo(data["piezo"], materials)
         if "control" in data:
             control = control_design.parse_control(data["control"])
-    analysis = solver = None
-    if "analysis" in data:
-        from jaxbeam.control.solver import SOLVER_KEYS, parse_solver
-        from jaxbeam.structure.discretisation import parse_analysis
-
-        table = data["analysis"]
-        if isinstance(table, dict):
-            solver = parse_solver(table)
-            table = {k: v for k, v in table.items() if k not in SOLVER_KEYS}
-        analysis = parse_analysis(table)
     return Design(beam=b, raw=data, materials=materials, source=source, piezo=piezo, control=control, analysis=analysis,
                   solver=solver)
+
+
+def _parse_analysis(table):
+    """``[analysis]``: the discretisation and the closed-loop solver (``None`` when the table gives none)."""
+    from jaxbeam.control.solver import SOLVER_KEYS, parse_solver
+    from jaxbeam.structure.discretisation import parse_analysis
+
+    solver = None
+    if isinstance(table, dict):
+        solver = parse_solver(table)
+        table = {k: v for k, v in table.items() if k not in SOLVER_KEYS}
+    return parse_analysis(table), solver
 
 
 def _n_walls(sec: dict) -> int | None:
@@ -220,7 +246,7 @@ def parse_laminate(table: dict, materials: dict[str, Orthotropic], n_walls: int 
 
 
 def load_design(path: str | Path) -> Design:
-    """Read and validate a DESIGN.toml file."""
+    """Read and validate a DESIGN.toml file (every ``ValueError`` names it)."""
     return parse_design(read_toml(path), source=str(path))
 
 

@@ -26,6 +26,11 @@ name                           unit   sets
 ``kp_{channel}``, ``kv_{ch…}``  –, s   one channel's gain
 =============================  =====  ==========================================================
 
+Every name has a physical domain (:func:`domain_of`): lengths, widths, depths and thicknesses > 0 m, velocity
+gains ``kv*`` >= 0 s, moduli and the density > 0, ply angles, vertex coordinates, ``kp*`` and Poisson ratios
+finite. PROBLEM/SWEEP files check their bounds and fixed values against it when they are parsed
+(:mod:`optimize.config`); a concrete design is checked by its constructors.
+
 When several names touch the same quantity the more specific one wins (``wall2_ply_angle_1`` over
 ``wall2_ply_angle`` over ``ply_angle_1`` over ``ply_angle``), so a general value can be refined. A total
 wall thickness and a ply thickness on the same design, ``width``/``depth`` together with vertex
@@ -38,6 +43,7 @@ Validate the concrete design (the design's constructors do) before transforming 
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from collections.abc import Mapping
 
@@ -74,6 +80,57 @@ _PATTERNS = [  # (regex, kind, unit): kinds are the quantity a name sets
     (r"(?P<g>kp|kv)_(?P<ch>flap|chord)", "gain", None),
 ]
 _COMPILED = [(re.compile(p + r"\Z"), kind, unit) for p, kind, unit in _PATTERNS]
+
+
+@dataclasses.dataclass(frozen=True)
+class Domain:
+    """The physical domain of a design variable: finite values v with ``lower < v`` (``lower_open``) or
+    ``lower <= v``, and ``v <= upper``; ``why`` says what leaving it means. Bounds are in the variable's unit."""
+
+    lower: float = -math.inf
+    upper: float = math.inf
+    lower_open: bool = False
+    why: str = ""
+
+    def __contains__(self, value) -> bool:
+        v = float(value)
+        above = v > self.lower if self.lower_open else v >= self.lower
+        return math.isfinite(v) and above and v <= self.upper
+
+    def describe(self, unit: str = "") -> str:
+        """The rule as text: ``"> 0 m"``, ``">= 0 s"``, ``"finite"``, ``"in [a, b]"``."""
+        u = f" {unit}" if unit and unit != "-" else ""
+        if self.lower == -math.inf and self.upper == math.inf:
+            return "finite"
+        if self.upper == math.inf:
+            return f"{'>' if self.lower_open else '>='} {self.lower:g}{u}"
+        return f"in {'(' if self.lower_open else '['}{self.lower:g}, {self.upper:g}]{u}"
+
+    def check(self, what: str, value: float, unit: str = "", name: str | None = None) -> float:
+        """``value`` as a float if it lies in the domain, else ``ValueError`` naming ``what`` (e.g. ``"[fixed]
+        width"``), the value in ``unit`` and the rule: ``"[fixed] width = 0.0 m: width must be > 0 m (…)"``."""
+        if value in self:
+            return float(value)
+        u = f" {unit}" if unit and unit != "-" else ""
+        rule = f": {name} must be" if name else " must be"
+        why = f" ({self.why})" if self.why else ""
+        raise ValueError(f"{what} = {value!r}{u}{rule} {self.describe(unit)}{why}")
+
+
+_FINITE = Domain()
+_POSITIVE_SIZE = Domain(0.0, lower_open=True, why="a length, width, depth or thickness")
+_DOMAINS = {  # kind → domain (material constants and gains depend on the name: see domain_of)
+    "angle": _FINITE, "point": _FINITE,
+    "wall_thickness": _POSITIVE_SIZE, "ply_thickness": _POSITIVE_SIZE, "size": _POSITIVE_SIZE,
+    "length": _POSITIVE_SIZE, "piezo_thickness": _POSITIVE_SIZE,
+}
+#: E, G, rho > 0; a Poisson ratio's admissible range depends on the other constants (checked on the material)
+_MATERIAL_DOMAINS = {
+    **{c: Domain(0.0, lower_open=True, why="a modulus") for c in ("E1", "E2", "E3", "G12", "G13", "G23")},
+    **{c: _FINITE for c in ("nu12", "nu13", "nu23")},
+    "rho": Domain(0.0, lower_open=True, why="a density"),
+}
+_GAIN_DOMAINS = {"kp": _FINITE, "kv": Domain(0.0, why="K_v < 0 feeds energy in: negative damping")}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,6 +190,24 @@ def unit_of(name: str) -> str:
         return parse_name(name).unit
     except ValueError:
         return ""
+
+
+def domain_of(name: str) -> Domain:
+    """The physical domain of parameter ``name`` (``ValueError`` for a name of no known form): lengths, widths,
+    depths and every thickness > 0 m; velocity gains ``kv*`` >= 0 s; moduli and density > 0; ply angles (deg),
+    vertex coordinates (m), proportional gains ``kp*`` and Poisson ratios finite."""
+    p = parse_name(name)
+    if p.kind == "material":
+        return _MATERIAL_DOMAINS[name]
+    if p.kind == "gain":
+        return _GAIN_DOMAINS[p.gain]
+    return _DOMAINS[p.kind]
+
+
+def check_in_domain(name: str, value: float, what: str | None = None) -> float:
+    """``value`` (a float in ``name``'s unit) if it lies in :func:`domain_of` ``(name)``, else ``ValueError``
+    naming ``what`` (e.g. ``"[fixed] width"``; default the name), the value, its unit and the rule."""
+    return domain_of(name).check(what or name, value, unit_of(name), name)
 
 
 # --- what a design offers --------------------------------------------------------------------------------
@@ -441,4 +516,4 @@ def _material_table(mat: Orthotropic) -> dict:
 
 
 __all__ = ["design_table", "Parameter", "parameters", "independent_names", "check_names", "apply", "parse_name", "unit_of",
-           "MATERIAL_CONSTANTS"]
+           "MATERIAL_CONSTANTS", "Domain", "domain_of", "check_in_domain"]

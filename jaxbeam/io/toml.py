@@ -40,12 +40,16 @@ def integer(where: str, key: str, value, minimum: int = 1) -> int:
 
 
 def read_toml(path) -> dict:
-    """Parse a TOML file; unreadable files and syntax errors become ``ValueError``."""
+    """Parse a TOML file; unreadable, binary (non-UTF-8) files and syntax errors become ``ValueError`` naming
+    the file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ValueError(f"cannot read {str(path)!r}: {err.strerror}") from err
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{path}: not a UTF-8 text file (byte {err.object[err.start]:#04x} at offset "
+                         f"{err.start})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

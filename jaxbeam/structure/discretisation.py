@@ -30,6 +30,7 @@ DEFAULT_MODEL = "shearable"
 DEFAULT_N_GAUSS = 2
 #: sizes beyond which the Galerkin matrices stop being a beam model and start being a memory problem
 MAX_N_TERMS = 40
+_N_TERMS_WHY = "Galerkin terms per field; beyond it the matrices stop being a beam model and become a memory problem"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,10 +70,20 @@ def parse_analysis(table: dict) -> Discretisation:
         if t["model"] not in MODELS:
             raise ValueError(f"[analysis] model = {t['model']!r} must be one of {sorted(MODELS)}")
         kw["model"] = t["model"]
-    for k in ("n_terms", "n_gauss"):
-        if k in t:
-            kw[k] = integer("analysis", k, t[k])
+    if "n_terms" in t:
+        kw["n_terms"] = parse_n_terms("analysis", t["n_terms"])
+    if "n_gauss" in t:
+        kw["n_gauss"] = integer("analysis", "n_gauss", t["n_gauss"])
     return Discretisation(**kw)
+
+
+def parse_n_terms(where: str, value) -> int:
+    """``n_terms`` of the TOML table ``[where]`` (``[analysis]`` of a DESIGN.toml, ``[model]`` of a PROBLEM or
+    SWEEP): an integer in [1, :data:`MAX_N_TERMS`], else ``ValueError`` naming the table, key and value."""
+    n = integer(where, "n_terms", value)
+    if n > MAX_N_TERMS:
+        raise ValueError(f"[{where}] n_terms = {n} exceeds MAX_N_TERMS = {MAX_N_TERMS} ({_N_TERMS_WHY})")
+    return n
 
 
 #: strain indices (a_ij index − 1) each model's unknowns produce
@@ -120,4 +131,5 @@ def warn_dropped(beam, model: str, source: str, stacklevel: int = 2) -> list[str
     return dropped
 
 
-__all__ = ["warn_dropped", "Discretisation", "parse_analysis", "dropped_couplings", "DEFAULT_N_TERMS", "DEFAULT_MODEL", "MAX_N_TERMS"]
+__all__ = ["warn_dropped", "Discretisation", "parse_analysis", "parse_n_terms", "dropped_couplings", "DEFAULT_N_TERMS",
+           "DEFAULT_MODEL", "MAX_N_TERMS"]

@@ -31,7 +31,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxbeam.structure.laminate import Laminate
-from jaxbeam.structure.piezo import MAX_PIEZO_TO_HOST_THICKNESS, MAX_WALL_THICKNESS_TO_LENGTH
+from jaxbeam.structure.piezo import MAX_PIEZO_TO_HOST_THICKNESS
+from jaxbeam.structure.section import MAX_WALL_THICKNESS_TO_LENGTH
 
 LENGTH, LAMINATE, POLYGON, THIN_WALL, PIEZO, GAINS, MATERIAL = (1 << k for k in range(7))
 

@@ -75,14 +75,17 @@ from jaxbeam.structure.beam import Beam
 from jaxbeam.structure.galerkin import TX, TY, basis_values, get_model
 from jaxbeam.structure.laminate import Laminate, ply_interfaces
 from jaxbeam.structure.materials import Orthotropic, as_leaf, check_admissible, orthotropic
-from jaxbeam.structure.section import SectionProperties, section_properties, wall_stiffness
+from jaxbeam.structure.section import (
+    MAX_WALL_THICKNESS_TO_LENGTH,
+    SectionProperties,
+    section_properties,
+    wall_stiffness,
+)
 
 #: channel names, in the order of every per-channel array (gains, C11/C22, columns of F)
 CHANNELS = ("flap", "chord")
 #: the total piezo thickness on a wall may not exceed this multiple of the host wall's thickness
 MAX_PIEZO_TO_HOST_THICKNESS = 1.0
-#: the wall (host + piezo) must stay thin: total thickness below this fraction of the shortest wall
-MAX_WALL_THICKNESS_TO_LENGTH = 0.5
 
 
 # --- materials -----------------------------------------------------------------------------------------

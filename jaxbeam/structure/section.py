@@ -82,6 +82,9 @@ from jaxbeam.structure.laminate import (
 STRAIN_NAMES = ("E", "CB", "FB", "CTS", "FTS", "W", "T")
 #: Names of the seven generalized velocities (rows/columns of the sectional inertia μ).
 VELOCITY_NAMES = ("u0", "v0", "w0", "phi", "theta_x", "theta_y", "phi_prime")
+#: thin-wall theory: a wall's total thickness (host plies, plus piezo layers where present) may be at most this
+#: fraction of the wall's mid-line length
+MAX_WALL_THICKNESS_TO_LENGTH = 0.5
 
 
 @pytree_dataclass
@@ -208,16 +211,40 @@ def check_polygon(points) -> None:
 
 
 def check_walls(points, walls) -> None:
-    """Validate the wall laminates against the polygon (one laminate, or one per wall)."""
+    """Validate the wall laminates against the polygon (one laminate, or one per wall): each laminate
+    admissible, and each wall thin (:func:`check_thin_walls`)."""
+    V = np.shape(points)[0]
     if isinstance(walls, Laminate):
         check_laminate(walls)
+        laminates = (walls,) * V
+    else:
+        laminates = tuple(walls)
+        if len(laminates) != V:
+            raise ValueError(f"got {len(laminates)} wall laminates for a polygon of {V} walls; give one or one per "
+                             "wall")
+        for w in laminates:
+            check_laminate(w)
+    check_thin_walls(points, laminates)
+
+
+def check_thin_walls(points, laminates) -> None:
+    """``ValueError`` naming the first wall i whose laminate is thicker than
+    :data:`MAX_WALL_THICKNESS_TO_LENGTH` times its mid-line length (m), from vertex i to i + 1.
+    Concrete values only: tracers are skipped."""
+    P = concrete(points)
+    if P is None or P.ndim != 2:
         return
-    walls = tuple(walls)
-    V = np.shape(points)[0]
-    if len(walls) != V:
-        raise ValueError(f"got {len(walls)} wall laminates for a polygon of {V} walls; give one or one per wall")
-    for w in walls:
-        check_laminate(w)
+    lengths = np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1)
+    for i, (lam, ell) in enumerate(zip(laminates, lengths)):
+        t = concrete(lam.thicknesses)
+        if t is None:
+            continue
+        h = float(np.max(np.sum(t, axis=-1)))
+        if h > MAX_WALL_THICKNESS_TO_LENGTH * ell:
+            raise ValueError(
+                f"wall {i} is {h:.6g} m thick, more than {MAX_WALL_THICKNESS_TO_LENGTH} of its length {ell:.6g} m "
+                f"(thin-wall theory: a wall's thickness must stay below MAX_WALL_THICKNESS_TO_LENGTH x its length)"
+            )
 
 
 # --- quadrature ----------------------------------------------------------------------------------------
@@ -362,5 +389,6 @@ def check_section(points, walls, n_gauss: int = 2) -> None:
 
 __all__ = [
     "SectionProperties", "section_properties", "box_points", "diamond_points", "check_polygon",
-    "check_section", "STRAIN_NAMES", "VELOCITY_NAMES",
+    "check_section", "check_walls", "check_thin_walls", "MAX_WALL_THICKNESS_TO_LENGTH", "STRAIN_NAMES",
+    "VELOCITY_NAMES",
 ]
