@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from importlib import resources
@@ -26,11 +27,12 @@ def run_optimize(args) -> int:
 
     from jaxbeam.provenance import provenance
 
-    from .config import load_problem
+    from .config import check_workers, load_problem
     from .drivers import minimize_optax, minimize_scipy
     from .report import grid_objective, physical_objective, plot_convergence, plot_objective_map, write_report
 
     t_run = time.perf_counter()
+    check_workers("--workers", args.workers, args.force)
     path = Path(args.problem) if args.problem else default_problem_path()
     cfg = _with_solver(load_problem(path), getattr(args, "solver", None))
     prob, drv = cfg.problem, cfg.driver
@@ -99,9 +101,16 @@ def run_optimize(args) -> int:
                                  **({"solver": cfg.model.solver} if cfg.model.piezo else {})),
     }
     rep = write_report(out, prob, res, grid=grid, title="jaxbeam optimize", extra=extra)
-    _say(args, f"optimum: {json.dumps(rep['design'])}; objective {rep['objective']:.6g} ({rep['sense']}), "
-               f"initial {rep['initial_objective']:.6g}")
+    num = lambda v: "nan" if v is None else f"{v:.6g}"  # noqa: E731  (report.json writes NaN as null)
+    _say(args, f"optimum: {json.dumps(rep['design'])}; objective {num(rep['objective'])} ({rep['sense']}), "
+               f"initial {num(rep['initial_objective'])}")
     _say(args, f"wrote {out / 'report.json'}, {out / 'report.md'}, {optimum}" + ("" if args.no_plots else " and plots"))
+    if not res.success:  # said even with --quiet: the exit status alone is easy to miss
+        state = "infeasible" if "infeasible" in res.message else "not successful"
+        print(f"jaxbeam: warning: optimize: the result is {state} ({res.message}); exit status 1", file=sys.stderr)
+    elif int(np.max(res.outputs.get("status", 0))) == 1:
+        print(f"jaxbeam: warning: optimize: the closed loop is UNSTABLE at the optimum (max Re λ = "
+              f"{float(np.max(res.outputs['max_real_part'])):.6g} 1/s)", file=sys.stderr)
     return 0 if res.success else 1
 
 
@@ -139,8 +148,8 @@ def _damping_plots(out: Path, cfg, res, args) -> None:
     sp = cfg.problem.space
     opt_values = {**dict(sp.fixed), **res.design}
     init_values = {**dict(sp.fixed), **sp.as_dict(sp.initial)}
-    kvs, xi = damping_vs_kv(cfg.problem, opt_values)
-    plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values, kvs, xi, names=sp.names)
+    kvs, xi, kv_status = damping_vs_kv(cfg.problem, opt_values)
+    plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values, kvs, xi, names=sp.names, status=kv_status)
     plot_impulse_before_after(out / "impulse_response.png", model, init_values, opt_values, names=sp.names)
 
 
@@ -164,10 +173,14 @@ def _with_solver(cfg, solver: str | None):
 
 
 def run_sweep(args) -> int:
-    from .config import load_sweep
+    from .config import check_workers, load_sweep
     from .sweep import SweepSpec, evaluate, save_csv, save_npz, track_modes
 
-    cfg = _with_solver(load_sweep(args.sweep), getattr(args, "solver", None))
+    if args.workers is not None:
+        check_workers("--workers", args.workers, args.force)
+    # [run] workers is checked unless --workers replaces it
+    cfg = _with_solver(load_sweep(args.sweep, force=args.force or args.workers is not None),
+                       getattr(args, "solver", None))
     workers = args.workers or cfg.workers
     _say(args, f"sweep: {cfg.samples.shape[0]} designs over {', '.join(cfg.space.names)}; chunk {cfg.chunk}, {workers} worker(s)"
          + (f"; {_solver_text(cfg.model)}" if cfg.model.piezo else ""))
@@ -175,6 +188,15 @@ def run_sweep(args) -> int:
     spec = SweepSpec(cfg.model, cfg.space.names, keys, cfg.space.fixed, chunk=cfg.chunk)
     stats: dict = {}
     res = evaluate(spec, cfg.samples, workers=workers, progress=not args.quiet, stats=stats)
+    from jaxbeam import status as design_status
+
+    status, reason = res.get("status"), res.get("invalid_reason")
+    if status is not None and not design_status.warn(status, reason):  # one warning line when any is not ok
+        _say(args, design_status.summary(status, reason))
+    if cfg.track and status is not None and np.any(status == design_status.INVALID):
+        cfg = dataclasses.replace(cfg, track=False)
+        print("jaxbeam: warning: mode tracking skipped: invalid designs (NaN mode vectors) break the chain",
+              file=sys.stderr)
     if cfg.track:
         perm = track_modes(res["frequencies"], res["mode_vectors"])
         res["frequencies"] = np.take_along_axis(res["frequencies"], perm, axis=1)
@@ -197,7 +219,8 @@ def run_sweep(args) -> int:
                       units=[v.unit for v in cfg.space.variables], fixed=dict(cfg.space.fixed),
                       outputs=list(cfg.output_keys), workers=workers, chunk=cfg.chunk,
                       **({"solver": cfg.model.solver_choice.as_table()} if cfg.model.piezo else {}),
-                      compilations_per_chunk=stats.get("compilations", {}))
+                      compilations_per_chunk=stats.get("compilations", {}),
+                      **({"status_counts": design_status.counts(status)} if status is not None else {}))
     (out / "sweep.json").write_text(json.dumps(meta, indent=2))
     _say(args, f"wrote {out / 'sweep.csv'}, {out / 'sweep.npz'} and {out / 'sweep.json'}")
     return 0
@@ -229,10 +252,16 @@ def run_sensitivity(args) -> int:
 def register(sub) -> None:
     from jaxbeam.cli.main import ANGLE, COUNT, WORKERS, Number  # argparse types, checked before any model is built
 
-    p = sub.add_parser("optimize", help="the main job: tailor ply angle and gains (default: diamond wing, max damping)")
+    p = sub.add_parser(
+        "optimize", help="the main job: tailor ply angle and gains (default: diamond wing, max damping)",
+        epilog="exit status: 0 when the optimum is successful (converged and feasible), 1 when it is not (infeasible "
+               "constraints or targets, or no convergence: a warning line on stderr says why, also with --quiet), "
+               "2 for bad input",
+    )
     p.add_argument("problem", nargs="?", help="PROBLEM.toml (default: the built-in diamond-wing damping problem)")
     p.add_argument("--out", default="results", help="output folder (default results/)")
     p.add_argument("--workers", type=WORKERS, default=1, help="worker processes for the brute-force grid (default 1)")
+    p.add_argument("--force", action="store_true", help="allow --workers above the CPU core count")
     p.add_argument("--no-grid", action="store_true", help="skip the brute-force grid check and map")
     p.add_argument("--solver", choices=["reduced", "full"], default=None,
                    help="closed-loop solver (default [model] solver, else reduced: 2m + 4p states; full: 2N states)")
@@ -244,6 +273,8 @@ def register(sub) -> None:
     p.add_argument("sweep", help="SWEEP.toml")
     p.add_argument("--out", default="results", help="output folder (default results/)")
     p.add_argument("--workers", type=WORKERS, default=None, help="override [run] workers")
+    p.add_argument("--force", action="store_true", help="allow workers above the CPU core count (each is a ~500 MB "
+                                                        "JAX process)")
     p.add_argument("--solver", choices=["reduced", "full"], default=None,
                    help="closed-loop solver (default [model] solver, else reduced: 2m + 4p states; full: 2N states)")
     p.add_argument("--no-plots", action="store_true")

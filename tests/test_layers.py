@@ -16,7 +16,7 @@ LAYERS = [
     {"jaxbeam._config", "jaxbeam._lazy", "jaxbeam._pytree", "jaxbeam._validation", "jaxbeam._moved", "jaxbeam.provenance"},
     {"jaxbeam.io"},
     {"jaxbeam.linalg"},
-    {"jaxbeam.structure"},
+    {"jaxbeam.structure", "jaxbeam.status"},
     {"jaxbeam.dynamics"},
     {"jaxbeam.control"},
     {"jaxbeam.cases"},

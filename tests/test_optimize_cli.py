@@ -36,7 +36,10 @@ def test_sweep_file_end_to_end(tmp_path):
     assert z["samples"].shape == (91, 1) and z["frequencies"].shape == (91, 4)
     # the diamond's flap and chord frequencies coincide at every angle
     np.testing.assert_allclose(z["frequencies"][:, 0], z["frequencies"][:, 1], rtol=1e-9)
-    assert (tmp_path / "sweep.csv").read_text().splitlines()[0].startswith("ply_angle,frequencies_1")
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert lines[0].startswith("ply_angle,status,invalid_reason,frequencies_1")
+    assert all(row.split(",")[1] == "ok" for row in lines[1:])  # every design valid (free vibration: no 'unstable')
+    np.testing.assert_array_equal(z["status"], 0)
     assert (tmp_path / "sweep.png").stat().st_size > 0
 
 

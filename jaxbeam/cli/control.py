@@ -15,7 +15,6 @@ import warnings
 
 import numpy as np
 
-from jaxbeam import status as design_status
 from jaxbeam.cli.main import ANGLE, COUNT, POINTS, Number
 
 #: option types checked before any model is built (jaxbeam.cli.main.check_values); K_p may have either sign
@@ -91,6 +90,7 @@ def _load(args, angle: float | None):
 
 def _cmd_closed_loop(args) -> int:
     label, beam, layout, st, model = _load(args, args.ply_angle)
+    from jaxbeam import status as design_status
     from jaxbeam.control.closed_loop import mode_labels
     from jaxbeam.control.reduced import DEFAULT_N_STATIC
     from jaxbeam.control.solver import Solver, retained_modes_for
@@ -173,6 +173,7 @@ def _cmd_gain_sweep(args) -> int:
         raise ValueError(f"--range {lo!r} {hi!r}: HI must exceed LO")
     angles = args.ply_angles if args.ply_angles else [None]
     first = _load(args, angles[0])  # checks the design and reads its file before the model is imported
+    from jaxbeam import status as design_status
     from jaxbeam.control.closed_loop import gain_sweep
     from jaxbeam.plotting import gain_sweep_figure
     from jaxbeam.structure.assembled import assemble_structure
