@@ -67,8 +67,8 @@ def run_optimize(args) -> int:
     if cfg.grid_levels is not None and not args.no_grid:
         _say(args, f"brute-force grid {'x'.join(map(str, cfg.grid_levels))} for the check and the objective map …")
         grid_stats: dict = {}
-        pts, axes, vals, viol = grid_objective(prob, cfg.grid_levels, workers=args.workers, progress=verbose,
-                                               stats=grid_stats)
+        pts, axes, vals, viol, grid_status = grid_objective(prob, cfg.grid_levels, workers=args.workers,
+                                                            progress=verbose, stats=grid_stats)
         feasible = viol <= prob.constraint_tol
         masked = np.where(feasible, vals, np.inf)
         k = int(np.argmin(masked))
@@ -88,7 +88,7 @@ def run_optimize(args) -> int:
     if not args.no_plots:
         plot_convergence(out / "convergence.png", res, prob)
         if grid is not None:
-            plot_objective_map(out / "objective_map.png", prob, axes, vals, viol, res, pts[k])
+            plot_objective_map(out / "objective_map.png", prob, axes, vals, viol, res, pts[k], status=grid_status)
         _damping_plots(out, cfg, res, args)
     optimum = write_optimum(out / "optimum.toml", cfg, res)
     extra = {

@@ -45,12 +45,13 @@ def grid_spec(problem: Problem):
 
 
 def grid_objective(problem: Problem, levels, workers: int = 1, progress: bool = False, stats: dict | None = None):
-    """Brute-force map: the objective (and feasibility) on a full-factorial grid of the design space."""
+    """Brute-force map: (points, axes, objective, constraint violation, status) on a full-factorial grid of the
+    design space (status: :mod:`jaxbeam.status` codes, zeros for a model without one)."""
     from .sweep import evaluate
 
     pts, axes = problem.space.grid(levels)
     out = evaluate(grid_spec(problem), pts, workers=workers, progress=progress, stats=stats)
-    return pts, axes, out["objective"], out["violation"]
+    return pts, axes, out["objective"], out["violation"], out.get("status", np.zeros(len(pts), int))
 
 
 def damping_vs_kv(problem: Problem, values: dict, kv_max: float | None = None, n: int = 60):
@@ -216,7 +217,9 @@ def plot_convergence(path, result: OptimizeResult, problem: Problem):
     plt.close(fig)
 
 
-def plot_objective_map(path, problem: Problem, axes, values, violation, result: OptimizeResult, grid_best):
+def plot_objective_map(path, problem: Problem, axes, values, violation, result: OptimizeResult, grid_best, status=None):
+    """The objective over the grid (1-D: a curve; 2-D: filled contours), infeasible points hatched, the closed
+    loop's unstable region outlined in red and its invalid points (NaN objective) left blank and outlined grey."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -228,6 +231,10 @@ def plot_objective_map(path, problem: Problem, axes, values, violation, result: 
         ax.plot(axes[0], [physical_objective(problem, v)[0] for v in values])
         ax.axvline(result.x[0], color="r", ls="--", label="optimum")
         ax.set_xlabel(f"{sp.names[0]} [{sp.variables[0].unit}]")
+        if status is not None:
+            from jaxbeam.plotting import shade_status
+
+            shade_status(ax, axes[0], status)
     else:
         Z = np.array([physical_objective(problem, v)[0] for v in values]).reshape(len(axes[0]), len(axes[1]), -1)[..., 0]
         V = np.asarray(violation).reshape(Z.shape)
@@ -239,11 +246,20 @@ def plot_objective_map(path, problem: Problem, axes, values, violation, result: 
             cs_b = ax.contour(axes[1], axes[0], bad, levels=[0.5], colors="k", linewidths=1.2)
             names = "; ".join(c.describe() for c in problem.constraints)
             ax.clabel(cs_b, fmt={0.5: f"constraint: {names}"}, fontsize=7)
+        if status is not None:
+            St = np.asarray(status).reshape(Z.shape)
+            for code, color, text in ((1, "tab:red", "unstable"), (2, "0.4", "invalid")):
+                if np.any(St == code):
+                    region = (St == code).astype(float)
+                    ax.contourf(axes[1], axes[0], region, levels=[0.5, 1.5], colors="none", hatches=["xx"])
+                    cs_s = ax.contour(axes[1], axes[0], region, levels=[0.5], colors=color, linewidths=1.4)
+                    ax.clabel(cs_s, fmt={0.5: text}, fontsize=7)
         ax.plot(result.x[1], result.x[0], "r*", ms=14, label="optimum (gradient)")
         ax.plot(grid_best[1], grid_best[0], "wx", ms=9, mew=2, label="best grid point")
         ax.set_xlabel(f"{sp.names[1]} [{sp.variables[1].unit}]")
         ax.set_ylabel(f"{sp.names[0]} [{sp.variables[0].unit}]")
-        ax.set_title("objective map (hatched: infeasible)")
+        ax.set_title("objective map (hatched: infeasible" + (", outlined: unstable/invalid)" if status is not None
+                                                              and np.any(np.asarray(status) != 0) else ")"))
     ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)

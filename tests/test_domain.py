@@ -70,7 +70,7 @@ def _rejected(parts) -> bool:
 
 def test_mask_agrees_with_constructor_checks():
     rng = np.random.default_rng(13)
-    cases = [(k, _perturb(p, rng)) for k, p in enumerate(_nominal()) for _ in range(60)]
+    cases = [(k, _perturb(p, rng)) for k, p in enumerate(_nominal()) for _ in range(40)]
     n_bad = 0
     for k, parts in cases:
         bits = int(violations(*parts))

@@ -168,8 +168,10 @@ def check_fuzz(n: int, seed: int, solver: str, bases=("diamond-wing", "box-beam"
         unresolved = (status == INVALID) & ~bad
         assert np.all(reason[unresolved] == UNRESOLVED)
         assert unresolved.sum() <= 0.03 * len(Xb), unresolved.sum()
+        span = (f" (span {Xb[unresolved, 0].min():.3g}–{Xb[unresolved, 0].max():.3g} m, depth "
+                f"{Xb[unresolved, 2].min():.3g}–{Xb[unresolved, 2].max():.3g} m)") if unresolved.any() else ""
         print(f"{base} {solver}: {len(Xb)} designs, {int(bad.sum())} outside the domain, {int(unresolved.sum())} "
-              f"beyond float64 resolution, {int((status == UNSTABLE).sum())} unstable")
+              f"beyond float64 resolution{span}, {int((status == UNSTABLE).sum())} unstable")
         valid = status != INVALID
         for key in ("frequencies", "damping", "damped_frequencies", "max_real_part", "mass"):
             assert np.all(np.isfinite(out[key][valid])), (base, solver, key)

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from jaxbeam.cases.examples import BOX, DIAMOND, EXAMPLES, N_PLIES
-from jaxbeam.io.toml import check_keys, number, numbers, read_toml
+from jaxbeam.io.toml import check_keys, number, numbers, positive, read_toml
 from jaxbeam.structure.beam import Beam, box_beam, diamond_beam
 from jaxbeam.structure.beam import beam as make_beam
 from jaxbeam.structure.laminate import laminate
@@ -131,12 +131,12 @@ def _parse_design(data: dict[str, Any], source: str) -> Design:
     lam = parse_laminate(data["laminate"], materials, _n_walls(sec))
 
     beam_t = check_keys("beam", data["beam"], _BEAM_KEYS)
-    length = number("beam", "length", beam_t["length"])
+    length = positive("beam", "length", beam_t["length"])
 
     if shape == "box":
-        b = box_beam(number("section", "width", sec["width"]), number("section", "depth", sec["depth"]), lam, length)
+        b = box_beam(positive("section", "width", sec["width"]), positive("section", "depth", sec["depth"]), lam, length)
     elif shape == "diamond":
-        b = diamond_beam(number("section", "width", sec["width"]), number("section", "depth", sec["depth"]), lam, length)
+        b = diamond_beam(positive("section", "width", sec["width"]), positive("section", "depth", sec["depth"]), lam, length)
     else:
         pts = sec["points"]
         if not isinstance(pts, list) or not all(isinstance(p, list) and len(p) == 2 for p in pts):
@@ -205,7 +205,9 @@ def parse_laminate(table: dict, materials: dict[str, Orthotropic], n_walls: int 
     per_wall = _per_wall(ang_t) or isinstance(mat_t, list)
     if not per_wall:
         angles = numbers("laminate", "angles_deg", ang_t)
-        thickness = numbers("laminate", "ply_thickness", pt) if isinstance(pt, list) else number("laminate", "ply_thickness", pt)
+        thickness = ([positive("laminate", "ply_thickness", t) for t in numbers("laminate", "ply_thickness", pt)]
+                     if isinstance(pt, list)
+                     else positive("laminate", "ply_thickness", pt))
         return laminate(angles, thickness, material(mat_t, ""))
 
     if n_walls is None:
@@ -232,11 +234,13 @@ def parse_laminate(table: dict, materials: dict[str, Orthotropic], n_walls: int 
                 "lay-ups give one value, or one entry (a value or a list per ply) per wall"
             )
         wall_t = [
-            numbers("laminate", f"ply_thickness[{i}]", t) if isinstance(t, list) else number("laminate", f"ply_thickness[{i}]", t)
+            [positive("laminate", f"ply_thickness[{i}]", v) for v in numbers("laminate", f"ply_thickness[{i}]", t)]
+            if isinstance(t, list)
+            else positive("laminate", f"ply_thickness[{i}]", t)
             for i, t in enumerate(pt)
         ]
     else:
-        wall_t = [number("laminate", "ply_thickness", pt)] * n_walls
+        wall_t = [positive("laminate", "ply_thickness", pt)] * n_walls
     walls = []
     for i, (a, t, m) in enumerate(zip(wall_angles, wall_t, mats)):
         if isinstance(t, list) and len(t) != len(a):

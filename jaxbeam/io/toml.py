@@ -27,6 +27,15 @@ def number(where: str, key: str, value) -> float:
     return float(value)
 
 
+def positive(where: str, key: str, value, unit: str = "m") -> float:
+    """A number > 0 (a length, width, depth or thickness, in ``unit``), else ``ValueError`` naming the table,
+    key and value."""
+    v = number(where, key, value)
+    if not v > 0 or v == float("inf"):
+        raise ValueError(f"[{where}] {key} = {value!r} {unit} must be > 0 and finite")
+    return v
+
+
 def numbers(where: str, key: str, value) -> list[float]:
     if not isinstance(value, list) or not value:
         raise ValueError(f"[{where}] {key} = {value!r} must be a non-empty list of numbers")
