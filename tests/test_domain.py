@@ -94,3 +94,23 @@ def test_mask_is_the_same_under_jit_and_vmap():
 @pytest.mark.parametrize("parts", _nominal()[:1])
 def test_nominal_designs_are_inside(parts):
     assert int(violations(*parts)) == 0
+
+
+def test_traced_closed_loop_of_a_design_outside_the_domain_is_invalid():
+    """The design-level closed loops under a user's own jit: piezo thicker than the host comes back invalid
+    (NaN, never numbers), and the valid design's numbers are untouched."""
+    from jaxbeam.control.closed_loop import _closed_loop
+    from jaxbeam.control.reduced import reduced_closed_loop_of_design
+    from jaxbeam.status import INVALID, OK
+    from jaxbeam.structure.domain import PIEZO
+
+    beam, layout, g = WingModel(base="box-beam", piezo=True).nominal_parts
+    thick = jax.tree.map(lambda x: x, layout)  # same structure, thicker layers
+    thick = jax.tree_util.tree_map_with_path(
+        lambda p, x: x * 50.0 if jax.tree_util.keystr(p).endswith(".thickness") else x, thick)
+    reduced = jax.jit(lambda b, lay, gg: reduced_closed_loop_of_design(b, lay, gg, n_terms=6, n_keep=4))
+    for f in (reduced, jax.jit(lambda b, lay, gg: _closed_loop(b, lay, gg, 6, "shearable", 4, 2))):
+        ok, bad = f(beam, layout, g), f(beam, thick, g)
+        assert int(ok.status) == OK and np.all(np.isfinite(np.asarray(ok.damping)))
+        assert int(bad.status) == INVALID and int(bad.invalid_reason) & PIEZO
+        assert np.all(np.isnan(np.asarray(bad.damping))) and np.isnan(float(bad.max_real_part))

@@ -50,10 +50,11 @@ from jaxbeam._pytree import pytree_dataclass
 from jaxbeam._validation import array_module, concrete, require_finite, require_int_at_least, require_nonnegative
 from jaxbeam.dynamics.modes import _field_group_masks, share_out_labels
 from jaxbeam.linalg import cluster_ids, generalized_eigh, resolved
-from jaxbeam.status import NON_FINITE, OK, UNRESOLVED, UNSTABLE, classify
+from jaxbeam.status import INVALID, NON_FINITE, OK, UNRESOLVED, UNSTABLE, classify
 from jaxbeam.structure.assembled import Structure, structure_of
 from jaxbeam.structure.beam import Beam, check_beam
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation
+from jaxbeam.structure.domain import violations
 from jaxbeam.structure.galerkin import get_model
 from jaxbeam.structure.piezo import (
     CHANNELS,
@@ -293,7 +294,23 @@ _closed_loop_of_structure = jax.jit(closed_loop_of_system, static_argnames=("n_m
 @partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_gauss"))
 def _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss):
     sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
-    return closed_loop_of_system(sys, g, n_modes)
+    return within_domain(closed_loop_of_system(sys, g, n_modes), violations(beam, layout, g))
+
+
+def within_domain(cl: ClosedLoop, bits) -> ClosedLoop:
+    """``cl`` marked ``invalid`` (NaN eigenvalues, damping, damped frequencies and max Re λ; ``invalid_reason``
+    with the domain's bits) where the design's domain check failed (``bits`` from
+    :func:`jaxbeam.structure.domain.violations`; 0 leaves ``cl`` as it is). For traced designs, whose
+    constructors' checks could not run."""
+    inside = bits == 0
+    nan = jnp.asarray(jnp.nan)
+    return cl.replace(
+        eigenvalues=jnp.where(inside, cl.eigenvalues, nan), damping=jnp.where(inside, cl.damping, nan),
+        damped_frequencies=jnp.where(inside, cl.damped_frequencies, nan),
+        max_real_part=jnp.where(inside, cl.max_real_part, nan), oscillatory=cl.oscillatory & inside,
+        status=jnp.where(inside, cl.status, INVALID).astype(jnp.int32),
+        invalid_reason=(cl.invalid_reason | bits).astype(jnp.int32),
+    )
 
 
 def closed_loop(
@@ -569,5 +586,5 @@ __all__ = [
     "Gains", "gains", "check_gains", "AdaptiveSystem", "adaptive_system", "check_design",
     "balanced_state_matrix", "modal_state_matrix", "physical_state_matrix", "select_indices", "select_modes", "damping_factor", "ClosedLoop",
     "closed_loop", "closed_loop_of_system", "mode_labels", "clamped_tip_rotation_frequencies", "tip_flexibility",
-    "divergence_gain", "SweepResult", "gain_sweep", "track_modes",
+    "divergence_gain", "SweepResult", "gain_sweep", "track_modes", "within_domain",
 ]

@@ -81,10 +81,12 @@ from jaxbeam.control.closed_loop import (
     check_design,
     check_gains,
     eigen_summary,
+    within_domain,
 )
 from jaxbeam.linalg import cholesky_inverse, eigh_safe, generalized_eigh, mass_normal_eigh, resolved
 from jaxbeam.structure.beam import Beam
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS
+from jaxbeam.structure.domain import violations
 from jaxbeam.structure.galerkin import get_model, has_kronecker_mass, mass_normal_form
 from jaxbeam.structure.piezo import PiezoLayout, adaptive_beam, channel_coefficients, tip_rotation_vectors
 from jaxbeam.structure.section import section_properties
@@ -237,10 +239,11 @@ def reduced_closed_loop_of_design(
     n_keep: int = 6, n_static: int = DEFAULT_N_STATIC, model: str = "shearable", n_gauss: int = 2,
 ) -> ClosedLoop:
     """Design → reduced closed loop (:func:`modal_inputs`, then :func:`reduced_closed_loop_of_modes`):
-    the traceable body of :func:`reduced_closed_loop`, for users' own ``jit``/``vmap``/``grad`` (validate
-    first with :func:`~jaxbeam.control.closed_loop.check_design`)."""
+    the traceable body of :func:`reduced_closed_loop`, for users' own ``jit``/``vmap``/``grad``; a traced
+    design outside the physical domain comes back ``invalid`` (:func:`~jaxbeam.control.closed_loop.within_domain`)."""
     lam, B, c = modal_inputs(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
-    return reduced_closed_loop_of_modes(lam, B, c, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
+    cl = reduced_closed_loop_of_modes(lam, B, c, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
+    return within_domain(cl, violations(beam, layout, g))
 
 
 @partial(jax.jit, static_argnums=(2, 3, 4))
