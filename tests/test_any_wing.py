@@ -170,6 +170,7 @@ def test_wing_gradients_match_central_differences(wing_vg):
 # --- 4. links -----------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_link_equals_its_members_set_directly(wing):
     links = (("cas_theta", (("wall1_ply_angle", 1.0), ("wall3_ply_angle", -1.0))),)
     linked = jax.jit(WingModel.from_design(wing, n_terms=FEW_TERMS, n_frequencies=2, links=links).outputs)
@@ -359,6 +360,7 @@ def test_bad_problem_piezo_without_piezo_table(tmp_path, capsys):
 # --- 10. the thesis path is unchanged ---------------------------------------------------------------------
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_thesis_wing_model_equals_direct_closed_loop():
     # module paths, not the package attributes (jaxbeam.control.closed_loop may name the function or the module)
     from jaxbeam.control.closed_loop import closed_loop, gains

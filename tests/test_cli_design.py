@@ -105,6 +105,7 @@ def test_cli_errors_are_clean(capsys, tmp_path):
         main(["modes", "--example", "box-beam", "--n-terms", "0"])
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_validate_passes_and_reports(capsys):
     rc, out, _ = _run(capsys, "validate", "--json")
     res = json.loads(out)

@@ -56,6 +56,7 @@ def test_large_kp_approaches_clamped_tip_rotation(which, request):
     assert np.all(w[0] < z)
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_divergence_at_sherman_morrison_gain(box):
     b, _, _ = box
     lay = pz.piezo_layout([pz.piezo_layer("flap", 1e-4, walls=(1, 3))])

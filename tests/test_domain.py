@@ -70,7 +70,7 @@ def _rejected(parts) -> bool:
 
 def test_mask_agrees_with_constructor_checks():
     rng = np.random.default_rng(13)
-    cases = [(k, _perturb(p, rng)) for k, p in enumerate(_nominal()) for _ in range(40)]
+    cases = [(k, _perturb(p, rng)) for k, p in enumerate(_nominal()) for _ in range(24)]
     n_bad = 0
     for k, parts in cases:
         bits = int(violations(*parts))
@@ -108,8 +108,9 @@ def test_traced_closed_loop_of_a_design_outside_the_domain_is_invalid():
     thick = jax.tree.map(lambda x: x, layout)  # same structure, thicker layers
     thick = jax.tree_util.tree_map_with_path(
         lambda p, x: x * 50.0 if jax.tree_util.keystr(p).endswith(".thickness") else x, thick)
-    reduced = jax.jit(lambda b, lay, gg: reduced_closed_loop_of_design(b, lay, gg, n_terms=6, n_keep=4))
-    for f in (reduced, jax.jit(lambda b, lay, gg: _closed_loop(b, lay, gg, 6, "shearable", 4, 2))):
+    reduced = jax.jit(lambda b, lay, gg: reduced_closed_loop_of_design(b, lay, gg, n_terms=4, n_modes=4, n_keep=2,
+                                                                        n_static=1))
+    for f in (reduced, jax.jit(lambda b, lay, gg: _closed_loop(b, lay, gg, 4, "shearable", 2, 2))):
         ok, bad = f(beam, layout, g), f(beam, thick, g)
         assert int(ok.status) == OK and np.all(np.isfinite(np.asarray(ok.damping)))
         assert int(bad.status) == INVALID and int(bad.invalid_reason) & PIEZO

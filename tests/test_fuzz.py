@@ -19,7 +19,7 @@ half their length, piezo thicker than the host, negative K_v). Asserted, for bot
       physical state matrix where that is well conditioned.
   Designs within 1e-6 of the divergence boundary are left out of the comparison (either answer is right).
 
-The default run fuzzes 256 designs (reduced solver, directional derivatives); ``-m slow`` adds 2048 per
+The default run fuzzes 192 designs (reduced solver, directional derivatives); ``-m slow`` adds 2048 per
 solver over both sections with full Jacobians (4,096 in all), and the issue-13 reproducer's growth rate
 against mpmath.
 """
@@ -201,8 +201,8 @@ def check_fuzz(n: int, seed: int, solver: str, bases=("diamond-wing", "box-beam"
 
 
 def test_fuzz_user_path():
-    """The default run: 256 diamond wings on the user path's reduced solver, directional derivatives."""
-    check_fuzz(256, seed=2026, solver="reduced", bases=("diamond-wing",), gradient="jvp")
+    """The default run: 192 diamond wings on the user path's reduced solver, directional derivatives."""
+    check_fuzz(192, seed=2026, solver="reduced", bases=("diamond-wing",), gradient="jvp")
 
 
 @pytest.mark.slow

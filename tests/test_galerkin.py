@@ -180,7 +180,8 @@ def test_slender_box_matches_euler_bernoulli_roots(aluminium, model):
 # --- convergence and limits -------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("model", list(jaxbeam.MODELS))
+@pytest.mark.parametrize("model", [m if m == "shearable" else pytest.param(m, marks=pytest.mark.slow)  # 4-9 s cold each
+                                   for m in jaxbeam.MODELS])
 def test_frequencies_converge_from_above(box30, model):
     # nested bases (span ξ^r … ξ^(n+r-1)): Rayleigh–Ritz eigenvalues are non-increasing in n. Once a
     # frequency has converged it only moves by rounding (cond(K) ~ 1e8 gives ~1e-13 relative), hence the

@@ -62,6 +62,7 @@ def test_tracked_1d_sweep(tmp_path):
                      "output": {"track": True}})
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_sensitivity_cli_json(capsys):
     rc = main(["sensitivity", "--example", "box-beam", "--ply-angle", "30", "--n-terms", "6", "--modes", "2", "--json"])
     res = json.loads(capsys.readouterr().out)
@@ -122,6 +123,7 @@ def test_model_imported_lazily_inside_a_trace_does_not_break_later_calls():
     assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr[-2000:]
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_default_problem_is_valid_and_documented():
     cfg = load_problem(default_problem_path())
     assert cfg.model.base == "diamond-wing" and cfg.model.piezo

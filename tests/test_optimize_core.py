@@ -78,6 +78,7 @@ def test_infeasible_placement_reported():
     assert r.design["ply_angle"] == pytest.approx(90.0, abs=1e-6)
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_two_targets_two_variables_feasible():
     sp = o.DesignSpace.create([o.Variable("ply_angle", 0, 90, 30), o.Variable("length", 0.2, 0.4, 0.3, "m")])
     # targets produced by a known design (theta = 50 deg, L = 0.3 m), so they are feasible
@@ -179,6 +180,7 @@ def test_track_modes_follows_crossing_branches():
 # --- sensitivities ---
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_sensitivity_matches_finite_differences_and_scaling_laws():
     vals = {"ply_angle": 30.0, "width": 0.0254, "depth": 0.00508, "length": 0.254, "wall_thickness": 0.001016}
     tab = sensitivity(MODEL.outputs, vals, list(vals), ("frequencies",))
@@ -189,6 +191,7 @@ def test_sensitivity_matches_finite_differences_and_scaling_laws():
     assert np.all(np.abs(tab.normalised[:, j] + 2) < 0.05)
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_design_sensitivity_homogeneity():
     from jaxbeam.design.file import example_design
     from optimize.sensitivity import design_sensitivity
@@ -208,6 +211,7 @@ def test_optimize_never_imported_by_jaxbeam():
     assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr[-1000:]
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_chunked_sweep_memory_does_not_grow_with_the_number_of_designs():
     # peak RSS of a sweep over 16x more designs stays within a few MB of the small one (one chunk in memory)
     code = (

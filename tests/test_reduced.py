@@ -60,6 +60,7 @@ def test_matches_full_solution(designs):
         np.testing.assert_allclose(red.damped_frequencies, full.damped_frequencies, rtol=1e-6, err_msg=name)
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_more_static_orders_are_more_accurate():
     beam, g = jaxbeam.diamond_wing(30.0), gains(0.0, 0.2)
     full = np.asarray(closed_loop(beam, LAYOUT, g, n_terms=N_TERMS, n_modes=3).damping)
@@ -91,6 +92,7 @@ def test_mass_normal_form_matches_the_k_factor_reduction():
         mass_normal_form(jnp.eye(7), jnp.eye(7), 1.0, "full", 4, jnp.zeros((24, 2)))
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_heavily_damped_high_mode_is_not_selected_among_the_lowest():
     """A short, stiff diamond whose tip damper drives a high mode near critical damping (λ ≈ −7e4 + 1.2e3 i
     in the full model, a pseudo-mode −1.6e4 + 670 i in the reduced one): modes are ranked by |λ|, and the

@@ -31,6 +31,7 @@ def test_structure_equals_adaptive_system(diamond):
     assert s.discretisation == D8 and s.model == "shearable" and s.n_terms == 8
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 def test_analyses_of_the_structure_match_the_design_paths(diamond):
     beam, lay, s = diamond
     g = gains(0.0, 0.1)

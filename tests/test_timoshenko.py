@@ -203,6 +203,7 @@ def _fd(f, x0):
     return np.stack(cols, axis=-1)
 
 
+@pytest.mark.slow  # > 5 s cold; runs in CI's slow phase
 @pytest.mark.parametrize("layup", ["symmetric", "nonsymmetric"])
 def test_exact_gradients_match_finite_differences(layup):
     def f(x):
