@@ -24,22 +24,12 @@ def _finish(fig, path, title: str = "") -> None:
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
-def _runs(mask) -> list[tuple[int, int]]:
-    """(first, last) index of each run of True in a 1-D mask."""
-    runs, start = [], None
-    for k, b in enumerate(np.asarray(mask, bool)):
-        if b and start is None:
-            start = k
-        if start is not None and (not b or k == len(mask) - 1):
-            runs.append((start, k if b else k - 1))
-            start = None
-    return runs
-
-
 def shade_status(ax, x, status) -> None:
     """Shade the x-ranges of a 1-D sweep where the design is unstable (red) or invalid (grey), each band
     reaching half-way to the neighbouring points, labelled once for the legend. ``status``:
     :mod:`jaxbeam.status` codes per point (x monotonic)."""
+    from jaxbeam.status import runs
+
     x, status = np.asarray(x, float), np.asarray(status, int)
     if x.size < 2:
         return
@@ -47,7 +37,7 @@ def shade_status(ax, x, status) -> None:
     lo = np.concatenate([[x[0] - (mid[0] - x[0])], mid])
     hi = np.concatenate([mid, [x[-1] + (x[-1] - mid[-1])]])
     for code, color, label in ((1, "tab:red", "unstable"), (2, "0.55", "invalid")):
-        for n, (i, j) in enumerate(_runs(status == code)):
+        for n, (i, j) in enumerate(runs(status == code)):
             a, b = sorted((lo[i], hi[j]) if x[-1] > x[0] else (hi[i], lo[j]))
             ax.axvspan(a, b, color=color, alpha=0.15, lw=0, label=label if n == 0 else None)
 

@@ -69,13 +69,27 @@ def warn(status, reason=None, what: str = "designs", detail: str = "") -> bool:
     return True
 
 
+def runs(mask) -> list[tuple[int, int]]:
+    """(first, last) index of each run of consecutive True values in a 1-D mask (e.g. the unstable points of a
+    sweep)."""
+    out, start = [], None
+    for k, b in enumerate(np.asarray(mask, bool)):
+        if b and start is None:
+            start = k
+        if start is not None and (not b or k == len(mask) - 1):
+            out.append((start, k if b else k - 1))
+            start = None
+    return out
+
+
 def counts(status) -> dict[str, int]:
     s = np.asarray(status, dtype=int).ravel()
     return {name: int(np.sum(s == code)) for code, name in enumerate(NAMES)}
 
 
 def summary(status, reason=None, what: str = "designs") -> str:
-    """One line: ``"64 designs: 60 ok, 3 unstable, 1 invalid (1 outside the domain: span length …)"``."""
+    """One line: ``"40 designs: 7 ok, 0 unstable, 33 invalid (33 piezo layer not positive or thicker than its host
+    wall)"``; the reasons (with counts) only when some design is invalid and ``reason`` is given."""
     c = counts(status)
     n = sum(c.values())
     line = f"{n} {what}: {c['ok']} ok, {c['unstable']} unstable, {c['invalid']} invalid"
@@ -87,4 +101,4 @@ def summary(status, reason=None, what: str = "designs") -> str:
 
 
 __all__ = ["OK", "UNSTABLE", "INVALID", "NAMES", "REASONS", "UNRESOLVED", "NON_FINITE", "STABILITY_RTOL",
-           "classify", "names", "reasons", "counts", "summary", "warn", "StatusWarning"]
+           "classify", "names", "reasons", "runs", "counts", "summary", "warn", "StatusWarning"]

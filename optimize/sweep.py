@@ -276,20 +276,18 @@ def save_csv(path, variables, samples, results) -> None:
         front = list(variables) + [k for k in STATUS_KEYS if k in cols]
         cols = {k: cols[k] for k in front + [k for k in cols if k not in front]}
         cols["status"] = design_status.names(cols["status"])
-    text = {k: (lambda v: str(v)) if k == "status" else (lambda v: str(int(v))) if k == "invalid_reason"
-            else (lambda v: repr(float(v))) for k in cols}
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for row in zip(*cols.values()):
-            w.writerow([text[k](v) for k, v in zip(cols, row)])
+            w.writerow([_cell(k, v) for k, v in zip(cols, row)])
 
 
-def status_summary(results: dict) -> str | None:
-    """One line of how many designs are ok, unstable and invalid (and why), or ``None`` without a status."""
-    if "status" not in results:
-        return None
-    return design_status.summary(results["status"], results.get("invalid_reason"))
+def _cell(key: str, value) -> str:
+    """One CSV cell: numbers as repr (round-trip exact), the status name as is, the reason bits as an integer."""
+    if key == "status":
+        return str(value)
+    return str(int(value)) if key == "invalid_reason" else repr(float(value))
 
 
 def save_npz(path, variables, samples, results) -> None:

@@ -50,7 +50,7 @@ from jaxbeam._pytree import pytree_dataclass
 from jaxbeam._validation import array_module, concrete, require_finite, require_int_at_least, require_nonnegative
 from jaxbeam.dynamics.modes import _field_group_masks, share_out_labels
 from jaxbeam.linalg import cluster_ids, generalized_eigh, resolved
-from jaxbeam.status import INVALID, NON_FINITE, OK, UNRESOLVED, UNSTABLE, classify
+from jaxbeam.status import INVALID, NON_FINITE, OK, UNRESOLVED, UNSTABLE, classify, runs
 from jaxbeam.structure.assembled import Structure, structure_of
 from jaxbeam.structure.beam import Beam, check_beam
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation
@@ -483,15 +483,7 @@ class SweepResult:
 
     def unstable_ranges(self) -> list[tuple[float, float]]:
         """(first, last) gain of each run of consecutive unstable gains."""
-        bad = self.status == UNSTABLE
-        runs, start = [], None
-        for k, b in enumerate(bad):
-            if b and start is None:
-                start = k
-            if start is not None and (not b or k == len(bad) - 1):
-                runs.append((float(self.gains[start]), float(self.gains[k if b else k - 1])))
-                start = None
-        return runs
+        return [(float(self.gains[i]), float(self.gains[j])) for i, j in runs(self.status == UNSTABLE)]
 
 
 @partial(jax.jit, static_argnames=("which",))
@@ -503,13 +495,14 @@ def _sweep_matrices(sys: AdaptiveSystem, base: Gains, values: jax.Array, which: 
     return jax.vmap(one)(values)
 
 
-def track_modes(As: np.ndarray, n_track: int) -> tuple[np.ndarray, np.ndarray]:
+def track_modes(As: np.ndarray, n_track: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eigenvalues of a sequence of state matrices, tracked by eigenvector continuity.
 
     At each step the eigenvectors are matched to the previous step's by :func:`jaxbeam.dynamics.tracking.match_modes`
     (Hungarian assignment on 1 − |cos| plus a small eigenvalue-distance term). Returns (G, n_track)
-    complex: the modes that are the n_track lowest oscillatory ones at step 0; and, untracked, the
-    n_track lowest damped frequencies at each step (NaN where fewer modes oscillate).
+    complex: the modes that are the n_track lowest oscillatory ones at step 0; untracked, the n_track
+    lowest damped frequencies at each step (NaN where fewer modes oscillate); and every step's eigenvalues
+    (G, 2N), for its stability.
     """
     from jaxbeam.dynamics.tracking import match_modes
 
@@ -522,6 +515,8 @@ def track_modes(As: np.ndarray, n_track: int) -> tuple[np.ndarray, np.ndarray]:
     out = np.empty((G, len(start)), complex)
     out[0] = lam0[start]
     sorted_w = np.full((G, len(start)), np.nan)
+    every = np.empty((G, lam0.shape[0]), complex)
+    every[0] = lam0
 
     def lowest(lam):
         w = np.sort(lam.imag[lam.imag > 0])[: len(start)]
@@ -534,8 +529,9 @@ def track_modes(As: np.ndarray, n_track: int) -> tuple[np.ndarray, np.ndarray]:
         follow = match_modes(V_prev, V, lam_prev, lam, value_weight=1e-3)[follow]
         out[k] = lam[follow]
         sorted_w[k] = lowest(lam)
+        every[k] = lam
         lam_prev, V_prev = lam, V
-    return out, sorted_w
+    return out, sorted_w, every
 
 
 def gain_sweep(
@@ -569,8 +565,7 @@ def gain_sweep(
     base = gains() if base is None else base
     check_gains(base)
     As = np.asarray(_sweep_matrices(sys, base, jnp.asarray(vals), which))
-    lam, sorted_w = track_modes(As, n_track)
-    w_all = np.linalg.eigvals(As)  # (G, 2N): the stability of every gain, not only of the tracked modes
+    lam, sorted_w, w_all = track_modes(As, n_track)  # w_all: every gain's eigenvalues, for its stability
     finite = np.all(np.isfinite(w_all), axis=1)
     max_re = np.where(finite, np.max(np.where(np.isfinite(w_all), w_all.real, -np.inf), axis=1), np.nan)
     scale = np.max(np.where(np.isfinite(w_all), np.abs(w_all), 0.0), axis=1)
