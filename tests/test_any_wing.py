@@ -157,6 +157,7 @@ def wing_vg(wing):
 _FREQ, _DAMP = jnp.asarray((1.0, 0.0)), jnp.asarray((0.0, 1.0))
 
 
+@pytest.mark.slow  # > 4 s cold; runs in CI's slow phase
 def test_wing_gradients_match_central_differences(wing_vg):
     names, x0, vg = wing_vg
     for w, what in ((_FREQ, "frequencies[0]"), (_DAMP, "damping[0]")):

@@ -98,6 +98,7 @@ def _box_frequencies(angles_deg):
     return jaxbeam.frequencies(b, n_terms=N_TERMS)[:4]
 
 
+@pytest.mark.slow  # > 4 s cold; runs in CI's slow phase
 def test_vmap_over_1000_designs_equals_loop_of_jit_calls():
     angles = np.random.default_rng(5).uniform(-90, 90, (1000, 6))
     batched = np.asarray(jax.jit(jax.vmap(_box_frequencies))(jnp.asarray(angles)))
