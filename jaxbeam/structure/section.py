@@ -77,7 +77,11 @@ from jaxbeam.structure.laminate import (
     hoop_free_stiffness,
     laminate_stiffness,
 )
+from jaxbeam.structure.shear_flow import shear_flow_stiffness
 
+#: the section theories of the stiffness a (docs/theory.md §10): the thesis's, and the shear-flow-consistent one
+THEORIES = ("librescu-song", "shear-flow")
+DEFAULT_THEORY = "librescu-song"
 #: Names of the seven generalized strains (a_ij indices 1…7).
 STRAIN_NAMES = ("E", "CB", "FB", "CTS", "FTS", "W", "T")
 #: Names of the seven generalized velocities (rows/columns of the sectional inertia μ).
@@ -302,7 +306,7 @@ def _velocity_maps(x, y, cx, cy, Fw, rt):
     return st(H0), st(H1)
 
 
-def section_properties(points, walls, *, n_gauss: int = 2) -> SectionProperties:
+def section_properties(points, walls, *, n_gauss: int = 2, theory: str = DEFAULT_THEORY) -> SectionProperties:
     """All a_ij (Table A.2), b_i (Table A.1), μ, Ω, β, ψ and F_w of a closed single-cell section.
 
     Args:
@@ -311,10 +315,13 @@ def section_properties(points, walls, *, n_gauss: int = 2) -> SectionProperties:
             own (s, z, n) frame) or a sequence of V laminates, wall i running from vertex i to i + 1.
         n_gauss: Gauss points per wall (static). Every integrand is at most quadratic in s on a straight
             wall, so the default 2 is exact (more points change results only by rounding).
+        theory: the section theory of the stiffness a (static): ``"librescu-song"`` (the thesis's, Table A.2) or
+            ``"shear-flow"`` (:mod:`jaxbeam.structure.shear_flow`, docs/theory.md §10). μ and b are the same in both.
 
     Differentiable in the points and every laminate leaf; vmappable over designs.
     """
     require_int_at_least("n_gauss", n_gauss, 1)
+    check_theory(theory)
     check_polygon(points)
     P = jnp.asarray(points, jnp.float64)
     V = P.shape[0]
@@ -352,8 +359,11 @@ def section_properties(points, walls, *, n_gauss: int = 2) -> SectionProperties:
 
     Gm = _strain_map(x, y, CX, CY, Fw, rt, PSI)  # (V, g, 5, 7)
     Kw = jnp.zeros((V, 5, 5)).at[:, :4, :4].set(Kc).at[:, 4, 4].set(Ks)
-    a = jnp.einsum("wg,wgai,wab,wgbj->ij", ds, Gm, Kw, Gm)
-    a = 0.5 * (a + a.T)
+    if theory == "shear-flow":
+        a, _ = shear_flow_stiffness(Kc, Ks, ell, cx, cy, x0, y0, area, F_start, slope, n_gauss)
+    else:
+        a = jnp.einsum("wg,wgai,wab,wgbj->ij", ds, Gm, Kw, Gm)
+        a = 0.5 * (a + a.T)
 
     H0, H1 = _velocity_maps(x, y, CX, CY, Fw, rt)
     m0, m1, m2 = ls.m0, ls.m1, ls.m2
@@ -380,9 +390,16 @@ def section_properties(points, walls, *, n_gauss: int = 2) -> SectionProperties:
     )
 
 
-def check_section(points, walls, n_gauss: int = 2) -> None:
+def check_theory(theory) -> None:
+    """``ValueError`` unless ``theory`` is one of :data:`THEORIES`."""
+    if not isinstance(theory, str) or theory not in THEORIES:
+        raise ValueError(f"section theory {theory!r} must be one of {list(THEORIES)}")
+
+
+def check_section(points, walls, n_gauss: int = 2, theory: str = DEFAULT_THEORY) -> None:
     """All checks :func:`section_properties` needs, on concrete inputs."""
     require_int_at_least("n_gauss", n_gauss, 1)
+    check_theory(theory)
     check_polygon(points)
     check_walls(points, walls)
 
@@ -390,5 +407,5 @@ def check_section(points, walls, n_gauss: int = 2) -> None:
 __all__ = [
     "SectionProperties", "section_properties", "box_points", "diamond_points", "check_polygon",
     "check_section", "check_walls", "check_thin_walls", "MAX_WALL_THICKNESS_TO_LENGTH", "STRAIN_NAMES",
-    "VELOCITY_NAMES",
+    "VELOCITY_NAMES", "THEORIES", "DEFAULT_THEORY", "check_theory",
 ]
