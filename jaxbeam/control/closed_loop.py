@@ -63,6 +63,7 @@ from jaxbeam.structure.piezo import (
     check_layout,
     tip_rotation_vectors,
 )
+from jaxbeam.structure.section import DEFAULT_THEORY, check_theory
 
 # --- gains ---------------------------------------------------------------------------------------------
 
@@ -115,11 +116,12 @@ AdaptiveSystem = Structure
 
 
 def adaptive_system(
-    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2,
+    theory: str = DEFAULT_THEORY,
 ) -> Structure:
     """M, K of the beam with its piezo plies, F and C11, C22 (jit-able; validate first with
     :func:`check_design`). Prefer :func:`jaxbeam.assemble_structure`, which validates and compiles."""
-    return structure_of(beam, layout, Discretisation(model, n_terms, n_gauss))
+    return structure_of(beam, layout, Discretisation(model, n_terms, n_gauss, theory))
 
 
 def check_design(beam: Beam, layout: PiezoLayout, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable") -> None:
@@ -291,9 +293,9 @@ def closed_loop_of_system(sys: AdaptiveSystem, g: Gains, n_modes: int = 6) -> Cl
 _closed_loop_of_structure = jax.jit(closed_loop_of_system, static_argnames=("n_modes",))
 
 
-@partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_gauss"))
-def _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss):
-    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
+@partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_gauss", "theory"))
+def _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss, theory=DEFAULT_THEORY):
+    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss, theory=theory)
     return within_domain(closed_loop_of_system(sys, g, n_modes), violations(beam, layout, g))
 
 
@@ -322,6 +324,7 @@ def closed_loop(
     n_modes: int = 6,
     model: str = "shearable",
     n_gauss: int = 2,
+    theory: str = DEFAULT_THEORY,
     check: bool = True,
     solver: str = "full",
     retained_modes: int | None = None,
@@ -337,6 +340,7 @@ def closed_loop(
         layout: the piezo layers (:class:`~jaxbeam.structure.piezo.PiezoLayout`) of a host beam.
         g: :class:`Gains` (K_p dimensionless, K_v in s, per channel); default zero.
         n_terms, model, n_gauss: Galerkin options (static; host-beam form only).
+        theory: section theory (static; host-beam form only): ``"librescu-song"`` or ``"shear-flow"``.
         n_modes: number of modes returned (static), ≤ 2N.
         check: validate concrete inputs first (skip inside your own jit/grad).
         solver: ``"full"`` (the 2N-state reference) or ``"reduced"`` (the lowest ``retained_modes`` undamped
@@ -377,12 +381,13 @@ def closed_loop(
         return reduced_closed_loop(
             beam, layout, g, n_terms=n_terms, n_modes=DEFAULT_N_MODES if retained_modes is None else retained_modes,
             n_keep=n_modes, n_static=DEFAULT_N_STATIC if static_orders is None else static_orders, model=model,
-            n_gauss=n_gauss, check=check,
+            n_gauss=n_gauss, theory=theory, check=check,
         )
     if check:
         check_design(beam, layout, n_terms, model)
         check_gains(g)
-    return _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss)
+    check_theory(theory)
+    return _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss, theory)
 
 
 def mode_labels(sys: AdaptiveSystem, g: Gains, n_modes: int, model: str = "shearable") -> list[str]:

@@ -89,7 +89,8 @@ from jaxbeam.structure.discretisation import DEFAULT_N_TERMS
 from jaxbeam.structure.domain import violations
 from jaxbeam.structure.galerkin import get_model, has_kronecker_mass, mass_normal_form
 from jaxbeam.structure.piezo import PiezoLayout, adaptive_beam, channel_coefficients, tip_rotation_vectors
-from jaxbeam.structure.section import section_properties
+from jaxbeam.structure.section import DEFAULT_THEORY, check_theory, section_properties
+from jaxbeam.structure.shear_flow import model_stiffness
 
 #: default number of retained undamped modes m (even: keeps the diamond's double pairs together)
 DEFAULT_N_MODES = 8
@@ -122,20 +123,22 @@ def undamped_modal_inputs(K: jax.Array, M: jax.Array, F: jax.Array) -> tuple[jax
 
 
 def mass_normal_system(
-    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2,
+    theory: str = DEFAULT_THEORY,
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Design → (K̃ (N, N), S⁻¹F (N, 2), (C11, C22)): the adaptive beam's undamped problem in mass-normal
     form (:func:`~jaxbeam.structure.galerkin.mass_normal_form`; models with a Kronecker mass only), everything the
     reduced loop computes before its eigensolve. One section evaluation serves K̃ and the channels."""
     ab = adaptive_beam(beam, layout)
-    sec = section_properties(ab.points, ab.walls, n_gauss=n_gauss)
+    sec = section_properties(ab.points, ab.walls, n_gauss=n_gauss, theory=theory)
     F = tip_rotation_vectors(model, n_terms, beam.length)
-    Kt, Ft = mass_normal_form(sec.a, sec.mu, ab.length, model, n_terms, F)
+    Kt, Ft = mass_normal_form(model_stiffness(sec.a, model, theory), sec.mu, ab.length, model, n_terms, F)
     return Kt, Ft, channel_coefficients(beam, layout, n_gauss=n_gauss, section=sec).c
 
 
 def modal_inputs(
-    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2
+    beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2,
+    theory: str = DEFAULT_THEORY,
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Design → (ω² ascending (N,), ΦᵀF (N, 2), (C11, C22)) of the adaptive beam, the inputs of the reduction.
 
@@ -145,10 +148,10 @@ def modal_inputs(
     :func:`~jaxbeam.control.closed_loop.adaptive_system`.
     """
     if has_kronecker_mass(model):
-        Kt, Ft, c = mass_normal_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
+        Kt, Ft, c = mass_normal_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss, theory=theory)
         lam, Y = mass_normal_eigh(Kt, both_ends=False)  # the low modes and the span of the rest suffice
         return lam, Y.T @ Ft, c
-    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
+    sys = adaptive_system(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss, theory=theory)
     lam, B = undamped_modal_inputs(sys.K, sys.M, sys.F)
     return lam, B, sys.c
 
@@ -237,11 +240,12 @@ def reduced_closed_loop_of_system(
 def reduced_closed_loop_of_design(
     beam: Beam, layout: PiezoLayout, g: Gains, *, n_terms: int = DEFAULT_N_TERMS, n_modes: int = DEFAULT_N_MODES,
     n_keep: int = 6, n_static: int = DEFAULT_N_STATIC, model: str = "shearable", n_gauss: int = 2,
+    theory: str = DEFAULT_THEORY,
 ) -> ClosedLoop:
     """Design → reduced closed loop (:func:`modal_inputs`, then :func:`reduced_closed_loop_of_modes`):
     the traceable body of :func:`reduced_closed_loop`, for users' own ``jit``/``vmap``/``grad``; a traced
     design outside the physical domain comes back ``invalid`` (:func:`~jaxbeam.control.closed_loop.within_domain`)."""
-    lam, B, c = modal_inputs(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss)
+    lam, B, c = modal_inputs(beam, layout, n_terms=n_terms, model=model, n_gauss=n_gauss, theory=theory)
     cl = reduced_closed_loop_of_modes(lam, B, c, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
     return within_domain(cl, violations(beam, layout, g))
 
@@ -253,11 +257,11 @@ def _reduced_of_structure(s, g, n_modes, n_keep, n_static):
     return reduced_closed_loop_of_system(s, g, n_modes=n_modes, n_keep=n_keep, n_static=n_static)
 
 
-@partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_keep", "n_static", "n_gauss"))
-def _reduced_closed_loop(beam, layout, g, n_terms, model, n_modes, n_keep, n_static, n_gauss):
+@partial(jax.jit, static_argnames=("n_terms", "model", "n_modes", "n_keep", "n_static", "n_gauss", "theory"))
+def _reduced_closed_loop(beam, layout, g, n_terms, model, n_modes, n_keep, n_static, n_gauss, theory):
     return reduced_closed_loop_of_design(
         beam, layout, g, n_terms=n_terms, n_modes=n_modes, n_keep=n_keep, n_static=n_static, model=model,
-        n_gauss=n_gauss,
+        n_gauss=n_gauss, theory=theory,
     )
 
 
@@ -272,6 +276,7 @@ def reduced_closed_loop(
     n_static: int = DEFAULT_N_STATIC,
     model: str = "shearable",
     n_gauss: int = 2,
+    theory: str = DEFAULT_THEORY,
     check: bool = True,
 ) -> ClosedLoop:
     """Closed-loop damping and damped frequencies from the reduced (2m + 4p)-state system.
@@ -298,7 +303,8 @@ def reduced_closed_loop(
     if check:
         check_design(beam, layout, n_terms, model)
         check_gains(g)
-    return _reduced_closed_loop(beam, layout, g, n_terms, model, n_modes, n_keep, n_static, n_gauss)
+    check_theory(theory)
+    return _reduced_closed_loop(beam, layout, g, n_terms, model, n_modes, n_keep, n_static, n_gauss, theory)
 
 
 __all__ = [

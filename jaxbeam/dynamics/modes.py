@@ -22,7 +22,8 @@ from jaxbeam._validation import require_int_at_least
 from jaxbeam.linalg import cluster_ids, generalized_eigh, resolved
 from jaxbeam.structure.beam import Beam, check_beam
 from jaxbeam.structure.galerkin import FIELD_GROUP, assemble, basis_values, get_model
-from jaxbeam.structure.section import section_properties
+from jaxbeam.structure.section import DEFAULT_THEORY, check_theory, section_properties
+from jaxbeam.structure.shear_flow import model_stiffness
 
 
 def share_out_labels(ids: np.ndarray, shares: np.ndarray, groups: tuple[str, ...]) -> list[str]:
@@ -136,9 +137,9 @@ def modes_of_matrices(M, K, length, model: str, n_terms: int) -> Modes:
     )
 
 
-@partial(jax.jit, static_argnames=("n_terms", "model", "n_gauss"))
-def _modes(beam: Beam, n_terms: int, model: str, n_gauss: int) -> Modes:
-    M, K = matrices(beam, n_terms=n_terms, model=model, n_gauss=n_gauss)
+@partial(jax.jit, static_argnames=("n_terms", "model", "n_gauss", "theory"))
+def _modes(beam: Beam, n_terms: int, model: str, n_gauss: int, theory: str = DEFAULT_THEORY) -> Modes:
+    M, K = matrices(beam, n_terms=n_terms, model=model, n_gauss=n_gauss, theory=theory)
     return modes_of_matrices(M, K, beam.length, model, n_terms)
 
 
@@ -147,13 +148,15 @@ def _modes_of_structure(s) -> Modes:
     return modes_of_matrices(s.M, s.K, s.length, s.discretisation.model, s.discretisation.n_terms)
 
 
-def matrices(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2):
-    """Galerkin mass and stiffness matrices ``(M, K)`` of a beam (eqs 3.36–3.37)."""
-    sec = section_properties(beam.points, beam.walls, n_gauss=n_gauss)
-    return assemble(sec.a, sec.mu, beam.length, model, n_terms)
+def matrices(beam: Beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2,
+             theory: str = DEFAULT_THEORY):
+    """Galerkin mass and stiffness matrices ``(M, K)`` of a beam (eqs 3.36–3.37) under section ``theory``."""
+    sec = section_properties(beam.points, beam.walls, n_gauss=n_gauss, theory=theory)
+    return assemble(model_stiffness(sec.a, model, theory), sec.mu, beam.length, model, n_terms)
 
 
-def modes(beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2) -> Modes:
+def modes(beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2,
+          theory: str = DEFAULT_THEORY) -> Modes:
     """Natural frequencies and modes of a clamped-free thin-walled beam.
 
     Args:
@@ -165,6 +168,8 @@ def modes(beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2
         model: ``"shearable"`` (default, the thesis's model), ``"unshearable"``, ``"extension-twist"`` or
             ``"full"`` (static).
         n_gauss: Gauss points per wall for the contour integrals (static).
+        theory: section theory, ``"librescu-song"`` (the thesis's, default) or ``"shear-flow"``
+            (docs/theory.md §10; static).
 
     Returns:
         :class:`Modes`; ``frequencies`` in rad/s, ascending.
@@ -179,8 +184,9 @@ def modes(beam, *, n_terms: int = 10, model: str = "shearable", n_gauss: int = 2
     require_int_at_least("n_terms", n_terms, 1)
     require_int_at_least("n_gauss", n_gauss, 1)
     get_model(model)
+    check_theory(theory)
     check_beam(beam, n_gauss)
-    return _modes(beam, n_terms, model, n_gauss)
+    return _modes(beam, n_terms, model, n_gauss, theory)
 
 
 def frequencies(beam: Beam, **kwargs) -> jax.Array:

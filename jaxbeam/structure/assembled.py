@@ -39,6 +39,7 @@ from jaxbeam.structure.piezo import (
     tip_rotation_vectors,
 )
 from jaxbeam.structure.section import section_properties
+from jaxbeam.structure.shear_flow import model_stiffness
 
 
 @pytree_dataclass
@@ -127,8 +128,8 @@ def structure_of(beam: Beam, layout: PiezoLayout | None, disc: Discretisation) -
     """The traceable body of :func:`assemble_structure` (no checks: validate the concrete design first)."""
     model, n, ng = disc.model, disc.n_terms, disc.n_gauss
     ab = beam if layout is None else adaptive_beam(beam, layout)
-    sec = section_properties(ab.points, ab.walls, n_gauss=ng)  # once, for M, K, the channels and the mass
-    M, K = assemble(sec.a, sec.mu, ab.length, model, n)
+    sec = section_properties(ab.points, ab.walls, n_gauss=ng, theory=disc.theory)  # once: M, K, channels, mass
+    M, K = assemble(model_stiffness(sec.a, model, disc.theory), sec.mu, ab.length, model, n)
     N = M.shape[0]
     F = tip_rotation_vectors(model, n, beam.length) if _has_rotations(model) else jnp.zeros((N, 2))
     if layout is None:

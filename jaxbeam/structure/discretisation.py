@@ -8,6 +8,10 @@ One static, hashable value (usable as a ``jit`` static argument and as a cache k
     n_terms = 10            # Galerkin terms per field
     n_gauss = 2             # Gauss points per wall (2 is exact on straight walls)
 
+The section theory (``[section] theory`` of a DESIGN.toml, ``[model] theory`` of a PROBLEM/SWEEP file,
+``--theory`` on the command line) rides along as :attr:`Discretisation.theory`: like the model, it is a static
+modelling choice of the whole analysis (docs/theory.md §10).
+
 :func:`dropped_couplings` names the section couplings a model cannot represent (e.g. the bending–twist a37
 of a CAS box under ``shearable``, whose unknowns hold no twist), so a caller can warn instead of dropping
 them silently.
@@ -22,7 +26,7 @@ import numpy as np
 
 from jaxbeam.io.toml import check_keys, integer
 from jaxbeam.structure.galerkin import MODELS, get_model
-from jaxbeam.structure.section import section_properties
+from jaxbeam.structure.section import DEFAULT_THEORY, THEORIES, check_theory, section_properties
 
 #: ω1…ω4 of the thesis's beams converge to 1e-5 by 10 terms (docs/theory.md §3).
 DEFAULT_N_TERMS = 10
@@ -41,14 +45,18 @@ class Discretisation:
         model: Galerkin model name (:data:`jaxbeam.structure.galerkin.MODELS`).
         n_terms: admissible functions per unknown field (1 … 40).
         n_gauss: Gauss points per wall for the section integrals (≥ 1).
+        theory: section theory of the stiffness, :data:`~jaxbeam.structure.section.THEORIES`
+            (``"librescu-song"``, the thesis's, or ``"shear-flow"``; docs/theory.md §10).
     """
 
     model: str = DEFAULT_MODEL
     n_terms: int = DEFAULT_N_TERMS
     n_gauss: int = DEFAULT_N_GAUSS
+    theory: str = DEFAULT_THEORY
 
     def __post_init__(self):
         get_model(self.model)
+        check_theory(self.theory)
         for name, lo, hi in (("n_terms", 1, MAX_N_TERMS), ("n_gauss", 1, 16)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
@@ -58,7 +66,7 @@ class Discretisation:
         return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
 
     def as_table(self) -> dict:
-        """The ``[analysis]`` table of this discretisation."""
+        """The ``[analysis]`` table of this discretisation (the theory lives in ``[section]``: :attr:`theory`)."""
         return {"model": self.model, "n_terms": int(self.n_terms), "n_gauss": int(self.n_gauss)}
 
 
@@ -91,7 +99,9 @@ _MODEL_STRAINS = {name: frozenset(s for s, *_ in spec.strains) for name, spec in
 
 
 #: the 7×7 section stiffness, one compilation per pytree structure (eager evaluation costs ~150 small compiles)
-section_stiffness = jax.jit(lambda points, walls: section_properties(points, walls).a)
+section_stiffness = jax.jit(lambda points, walls, theory=DEFAULT_THEORY: section_properties(points, walls,
+                                                                                          theory=theory).a,
+                            static_argnames=("theory",))
 
 
 def dropped_couplings(a, model: str, rtol: float = 1e-6) -> list[str]:
@@ -113,7 +123,7 @@ def dropped_couplings(a, model: str, rtol: float = 1e-6) -> list[str]:
     return sorted(set(out))
 
 
-def warn_dropped(beam, model: str, source: str, stacklevel: int = 2) -> list[str]:
+def warn_dropped(beam, model: str, source: str, stacklevel: int = 2, theory: str = DEFAULT_THEORY) -> list[str]:
     """Warn (``UserWarning``) when the default ``"shearable"`` model drops couplings of ``beam``'s section
     (e.g. the bending–twist a37 of a CAS box, or the bending–warping a36 of an unsymmetric polygon); returns
     them. The reduced models (``unshearable``, ``extension-twist``) drop couplings by definition and a chosen
@@ -122,7 +132,7 @@ def warn_dropped(beam, model: str, source: str, stacklevel: int = 2) -> list[str
 
     if model != DEFAULT_MODEL:
         return []
-    dropped = dropped_couplings(section_stiffness(beam.points, beam.walls), model)
+    dropped = dropped_couplings(section_stiffness(beam.points, beam.walls, theory=theory), model)
     if dropped:
         warnings.warn(
             f"{source}: the {model!r} model drops the section coupling(s) {', '.join(dropped)} of this lay-up; "
@@ -132,4 +142,4 @@ def warn_dropped(beam, model: str, source: str, stacklevel: int = 2) -> list[str
 
 
 __all__ = ["warn_dropped", "Discretisation", "parse_analysis", "parse_n_terms", "dropped_couplings", "DEFAULT_N_TERMS",
-           "DEFAULT_MODEL", "MAX_N_TERMS"]
+           "DEFAULT_MODEL", "MAX_N_TERMS", "THEORIES", "DEFAULT_THEORY"]
