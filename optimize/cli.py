@@ -34,13 +34,13 @@ def run_optimize(args) -> int:
     t_run = time.perf_counter()
     check_workers("--workers", args.workers, args.force)
     path = Path(args.problem) if args.problem else default_problem_path()
-    cfg = _with_solver(load_problem(path), getattr(args, "solver", None))
+    cfg = _with_overrides(load_problem(path), getattr(args, "solver", None), getattr(args, "theory", None))
     prob, drv = cfg.problem, cfg.driver
     out = Path(args.out)
     _say(args, f"problem: {path if args.problem else 'built-in default (' + str(path.name) + ')'}")
     _say(args, prob.describe())
     _say(args, f"variables: {', '.join(f'{v.name} in [{v.lower:g}, {v.upper:g}] {v.unit}' for v in prob.space.variables)}")
-    _say(args, f"model: {cfg.model.model}, n_terms = {cfg.model.n_terms}" + (f", {_solver_text(cfg.model)}" if cfg.model.piezo else ""))
+    _say(args, f"model: {cfg.model.model}, n_terms = {cfg.model.n_terms}, {cfg.model.theory} section" + (f", {_solver_text(cfg.model)}" if cfg.model.piezo else ""))
     kind, method = drv.method.split(":")
     verbose = not args.quiet
     if kind == "scipy":
@@ -96,7 +96,7 @@ def run_optimize(args) -> int:
         "optimum_file": str(optimum),
         "total_wall_time_s": time.perf_counter() - t_run,
         "solver": cfg.model.solver_choice.as_table() if cfg.model.piezo else None,
-        "provenance": provenance("jaxbeam optimize", model=cfg.model.model, n_terms=cfg.model.n_terms,
+        "provenance": provenance("jaxbeam optimize", model=cfg.model.model, n_terms=cfg.model.n_terms, theory=cfg.model.theory,
                                  design=cfg.model.source, problem=str(path),
                                  **({"solver": cfg.model.solver} if cfg.model.piezo else {})),
     }
@@ -160,13 +160,18 @@ def _solver_text(model) -> str:
             f"{2 * model.retained_modes + 4 * model.static_orders} states)")
 
 
-def _with_solver(cfg, solver: str | None):
-    """``cfg`` with its model's closed-loop solver replaced by ``--solver`` (when given)."""
+def _with_overrides(cfg, solver: str | None, theory: str | None = None):
+    """``cfg`` with its model's closed-loop solver replaced by ``--solver`` and its section theory by ``--theory``
+    (when given)."""
     import dataclasses
 
-    if solver is None or solver == cfg.model.solver:
+    model = cfg.model
+    if theory is not None and theory != model.theory:
+        model = dataclasses.replace(model, theory=theory)
+    if solver is not None and solver != model.solver:
+        model = dataclasses.replace(model, solver=solver, retained_modes=None, static_orders=None)
+    if model is cfg.model:
         return cfg
-    model = dataclasses.replace(cfg.model, solver=solver, retained_modes=None, static_orders=None)
     if hasattr(cfg, "problem"):
         return dataclasses.replace(cfg, model=model, problem=dataclasses.replace(cfg.problem, model=model))
     return dataclasses.replace(cfg, model=model)
@@ -179,8 +184,8 @@ def run_sweep(args) -> int:
     if args.workers is not None:
         check_workers("--workers", args.workers, args.force)
     # [run] workers is checked unless --workers replaces it
-    cfg = _with_solver(load_sweep(args.sweep, force=args.force or args.workers is not None),
-                       getattr(args, "solver", None))
+    cfg = _with_overrides(load_sweep(args.sweep, force=args.force or args.workers is not None),
+                          getattr(args, "solver", None), getattr(args, "theory", None))
     workers = args.workers or cfg.workers
     _say(args, f"sweep: {cfg.samples.shape[0]} designs over {', '.join(cfg.space.names)}; chunk {cfg.chunk}, {workers} worker(s)"
          + (f"; {_solver_text(cfg.model)}" if cfg.model.piezo else ""))
@@ -214,7 +219,8 @@ def run_sweep(args) -> int:
         plot_sweep_1d(out / "sweep.png", cfg.space.variables[0], cfg.samples[:, 0], res)
     from jaxbeam.provenance import provenance
 
-    meta = provenance("jaxbeam sweep", model=cfg.model.model, n_terms=cfg.model.n_terms, design=cfg.model.source,
+    meta = provenance("jaxbeam sweep", model=cfg.model.model, n_terms=cfg.model.n_terms, theory=cfg.model.theory,
+                      design=cfg.model.source,
                       sweep=str(args.sweep), designs=int(cfg.samples.shape[0]), variables=list(cfg.space.names),
                       units=[v.unit for v in cfg.space.variables], fixed=dict(cfg.space.fixed),
                       outputs=list(cfg.output_keys), workers=workers, chunk=cfg.chunk,
@@ -235,11 +241,12 @@ def run_sensitivity(args) -> int:
     d = load_design_from_args(args)
     disc = discretisation_from_args(args, d)
     tab = design_sensitivity(d, n_terms=disc.n_terms, n_modes=args.modes, model=disc.model,
-                             variables=args.variables, solver=args.solver)
+                             variables=args.variables, solver=args.solver, theory=disc.theory)
     what = "frequencies (rad/s)" + (", damping factors and damped frequencies" if d.piezo is not None else "")
     if args.json:
         out = tab.as_dict()
         out["provenance"] = provenance("jaxbeam sensitivity", model=disc.model, n_terms=disc.n_terms, design=d.source,
+                                       theory=disc.theory,
                                        **({"solver": tab.solver} if tab.solver else {}))
         print(json.dumps(out))
     else:
@@ -250,7 +257,7 @@ def run_sensitivity(args) -> int:
 
 
 def register(sub) -> None:
-    from jaxbeam.cli.main import ANGLE, COUNT, WORKERS, Number  # argparse types, checked before any model is built
+    from jaxbeam.cli.main import ANGLE, COUNT, WORKERS, Number, add_theory_arg  # checked before any model is built
 
     p = sub.add_parser(
         "optimize", help="the main job: tailor ply angle and gains (default: diamond wing, max damping)",
@@ -263,6 +270,7 @@ def register(sub) -> None:
     p.add_argument("--workers", type=WORKERS, default=1, help="worker processes for the brute-force grid (default 1)")
     p.add_argument("--force", action="store_true", help="allow --workers above the CPU core count")
     p.add_argument("--no-grid", action="store_true", help="skip the brute-force grid check and map")
+    add_theory_arg(p)
     p.add_argument("--solver", choices=["reduced", "full"], default=None,
                    help="closed-loop solver (default [model] solver, else reduced: 2m + 4p states; full: 2N states)")
     p.add_argument("--no-plots", action="store_true")
@@ -273,6 +281,7 @@ def register(sub) -> None:
     p.add_argument("sweep", help="SWEEP.toml")
     p.add_argument("--out", default="results", help="output folder (default results/)")
     p.add_argument("--workers", type=WORKERS, default=None, help="override [run] workers")
+    add_theory_arg(p)
     p.add_argument("--force", action="store_true", help="allow workers above the CPU core count (each is a ~500 MB "
                                                         "JAX process)")
     p.add_argument("--solver", choices=["reduced", "full"], default=None,
@@ -287,6 +296,7 @@ def register(sub) -> None:
     p.add_argument("--ply-angle", type=ANGLE, default=None, metavar="DEG")
     p.add_argument("--n-terms", type=Number(int), default=None, help="Galerkin terms per field (default [analysis], else 10)")
     p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"])
+    add_theory_arg(p)
     p.add_argument("--modes", type=COUNT, default=4)
     p.add_argument("--solver", choices=["full", "reduced"], default=None,
                    help="closed-loop solver of the damping outputs (default: the design's [analysis] solver, else full)")

@@ -5,6 +5,7 @@ PROBLEM.toml (all SI; angles in degrees; mode numbers 1-based)::
     [model]
     base = "diamond-wing"        # "diamond-wing" | "box-beam"
     n_terms = 8                  # Galerkin terms per field
+    # theory = "shear-flow"      # section theory: "librescu-song" (default, the thesis's) | "shear-flow" (docs §10)
     n_frequencies = 4            # modes kept in the outputs
     piezo = true                 # default PZT layout, closed loop (needed for damping objectives)
     # solver = "reduced"         # closed loop: "reduced" (default; 2m + 4p states) | "full" (2N states)
@@ -84,7 +85,7 @@ from jaxbeam.design.file import errors_named, load_design
 from jaxbeam.design.parameters import Domain, check_in_domain, parse_name
 from jaxbeam.design.parameters import unit_of as _unit_of
 from jaxbeam.io.toml import check_keys, integer, number, read_toml
-from jaxbeam.structure.discretisation import parse_n_terms
+from jaxbeam.structure.discretisation import THEORIES, parse_n_terms
 from jaxbeam.structure.galerkin import MODELS
 
 from . import objectives as obj
@@ -126,8 +127,8 @@ def check_workers(what: str, workers: int, force: bool = False) -> int:
 # --- [model] and [links] -------------------------------------------------------------------------------------
 
 
-_MODEL_KEYS = ("base", "design", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies", "model", "solver",
-               "retained_modes", "static_orders")
+_MODEL_KEYS = ("base", "design", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies", "model", "theory",
+               "solver", "retained_modes", "static_orders")
 
 
 def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None) -> WingModel:
@@ -157,6 +158,10 @@ def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None
         if t["model"] not in MODELS:
             raise ValueError(f"[model] model = {t['model']!r} must be one of {sorted(MODELS)}")
         kw["model"] = t["model"]
+    if "theory" in t:
+        if t["theory"] not in THEORIES:
+            raise ValueError(f"[model] theory = {t['theory']!r} must be one of {list(THEORIES)}")
+        kw["theory"] = t["theory"]
     if "solver" in t:
         if t["solver"] not in SOLVERS:
             raise ValueError(f"[model] solver = {t['solver']!r} must be one of {list(SOLVERS)}")

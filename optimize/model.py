@@ -46,7 +46,7 @@ from jaxbeam.control.solver import Solver, retained_modes_for
 from jaxbeam.design.file import example_raw, parse_design
 from jaxbeam.design.parameters import apply, check_names, parameters, unit_of
 from jaxbeam.status import INVALID, OK, UNRESOLVED
-from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, Discretisation, warn_dropped
+from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, DEFAULT_THEORY, Discretisation, warn_dropped
 from jaxbeam.structure.domain import violations
 from jaxbeam.structure.galerkin import get_model
 from jaxbeam.structure.materials import get_material
@@ -67,9 +67,9 @@ def canonical(raw: dict) -> str:
 
 
 @functools.lru_cache(maxsize=64)
-def _warn_dropped(text: str, source: str, model: str) -> None:
-    """Warn (once per design and model) when the model drops couplings of the design's section."""
-    warn_dropped(_parsed(text, source).beam, model, source, stacklevel=4)
+def _warn_dropped(text: str, source: str, model: str, theory: str) -> None:
+    """Warn (once per design, model and theory) when the model drops couplings of the design's section."""
+    warn_dropped(_parsed(text, source).beam, model, source, stacklevel=4, theory=theory)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,6 +89,8 @@ class WingModel:
         design: canonical JSON of a DESIGN.toml's tables (see :meth:`from_design`).
         source: where the design came from (for messages and reports).
         model: Galerkin model name; default the design's ``[analysis]`` model, else ``"shearable"``.
+        theory: section theory, ``"librescu-song"`` or ``"shear-flow"`` (docs/theory.md §10); default the
+            design's ``[section] theory``, else ``"librescu-song"``.
         links: ``((name, ((member, coefficient), …)), …)`` linked variables.
         solver: closed-loop solver with piezo, ``"reduced"`` or ``"full"`` (see the module docstring); default
             the design's ``[analysis] solver``, else ``"reduced"``.
@@ -110,6 +112,7 @@ class WingModel:
     design: str | None = None
     source: str = ""
     model: str | None = None
+    theory: str | None = None
     links: tuple = ()
     solver: str | None = None
     retained_modes: int | None = None
@@ -151,13 +154,15 @@ class WingModel:
             set_("n_terms", default_terms)
         if self.model is None:
             set_("model", d.analysis.model if d.analysis is not None else "shearable")
-        Discretisation(self.model, self.n_terms)  # validates both
+        if self.theory is None:
+            set_("theory", d.analysis.theory if d.analysis is not None else DEFAULT_THEORY)
+        Discretisation(self.model, self.n_terms, theory=self.theory)  # validates all three
         if self.n_frequencies < 1:
             raise ValueError(f"n_frequencies={self.n_frequencies!r} must be >= 1")
         self._check_solver()
         set_("links", tuple((str(n), tuple((str(m), float(c)) for m, c in members)) for n, members in self.links))
         self._check_links()
-        _warn_dropped(self.design, self.source, self.model)
+        _warn_dropped(self.design, self.source, self.model, self.theory)
 
     def _check_solver(self) -> None:
         set_ = functools.partial(object.__setattr__, self)
@@ -200,7 +205,7 @@ class WingModel:
 
     @property
     def discretisation(self) -> Discretisation:
-        return Discretisation(self.model, self.n_terms)
+        return Discretisation(self.model, self.n_terms, theory=self.theory)
 
     @property
     def solver_choice(self) -> Solver:
@@ -304,19 +309,20 @@ class WingModel:
     def _outputs(self, b, layout, g) -> dict[str, jax.Array]:
         k = self.n_frequencies
         if not self.piezo:
-            m = jaxbeam.modes(b, n_terms=self.n_terms, model=self.model)
+            m = jaxbeam.modes(b, n_terms=self.n_terms, model=self.model, theory=self.theory)
             ok = m.resolved
             return {"frequencies": m.frequencies[:k], "mass": b.section().b[0] * b.length,
                     "mode_vectors": m.vectors[:, :k],
                     "status": jnp.where(ok, OK, INVALID), "invalid_reason": jnp.where(ok, 0, UNRESOLVED)}
         if self.solver == "reduced":
-            lam, B, c = modal_inputs(b, layout, n_terms=self.n_terms, model=self.model)
+            lam, B, c = modal_inputs(b, layout, n_terms=self.n_terms, model=self.model, theory=self.theory)
             cl = reduced_closed_loop_of_modes(lam, B, c, g, n_modes=self.retained_modes, n_keep=k,
                                               n_static=self.static_orders)
             ab = adaptive_beam(b, layout)
             mass = ab.section().b[0] * ab.length  # the same section as modal_inputs' (one evaluation after CSE)
         else:
-            sys = adaptive_system(b, layout, n_terms=self.n_terms, model=self.model)  # one section for M, K, C, mass
+            sys = adaptive_system(b, layout, n_terms=self.n_terms, model=self.model,  # one section: M, K, C, mass
+                                  theory=self.theory)
             cl = closed_loop_of_system(sys, g, k)
             mass = sys.mass
         return {

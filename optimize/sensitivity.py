@@ -123,7 +123,7 @@ def finite_difference_check(
 
 
 def design_sensitivity(design, n_terms: int | None = None, n_modes: int = 4, model: str | None = None,
-                       variables=None, solver: str | None = None) -> SensitivityTable:
+                       variables=None, solver: str | None = None, theory: str | None = None) -> SensitivityTable:
     """:func:`sensitivity` of a loaded :class:`~jaxbeam.design.file.Design` with respect to ``variables`` (default
     every independent parameter, :func:`jaxbeam.design.parameters.independent_names`: per-ply angles and thicknesses,
     section size or vertices, span, host material constants and, with piezo layers, layer thicknesses and
@@ -137,7 +137,8 @@ def design_sensitivity(design, n_terms: int | None = None, n_modes: int = 4, mod
 
     if solver is None:
         solver = design.solver.name if design.solver is not None else "full"
-    wm = WingModel.from_design(design, n_frequencies=n_modes, n_terms=n_terms, model=model, solver=solver)
+    wm = WingModel.from_design(design, n_frequencies=n_modes, n_terms=n_terms, model=model, solver=solver,
+                               theory=theory)
     names = list(independent_names(design) if variables is None else variables)
     wm.check_names(names)
     vals = {p.name: p.value for p in parameters(design) if p.name in names}

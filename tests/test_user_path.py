@@ -13,7 +13,7 @@ import jaxbeam  # noqa: F401
 from jaxbeam.design.file import load_design, parse_design
 from jaxbeam.design.parameters import design_table
 from optimize.callables import Method, as_value, round_trips
-from optimize.cli import _with_solver, default_problem_path
+from optimize.cli import _with_overrides, default_problem_path
 from optimize.config import load_problem, load_sweep
 from optimize.model import WingModel
 from optimize.sweep import SweepSpec, _batched, evaluate
@@ -105,7 +105,7 @@ def test_solver_choice_is_recorded_and_read_back(tmp_path):
     d = parse_design(table, source="optimum")
     again = WingModel.from_design(d, n_frequencies=m.n_frequencies)
     assert (again.solver, again.retained_modes, again.static_orders) == (m.solver, m.retained_modes, m.static_orders)
-    full = _with_solver(cfg, "full")
+    full = _with_overrides(cfg, "full")
     assert full.model.solver == "full" and full.problem.model == full.model and full.model.retained_modes is None
 
 

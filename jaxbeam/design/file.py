@@ -13,6 +13,7 @@ Format (all SI; angles in degrees)::
     width = 0.0254          # m, mid-line (box, diamond)
     depth = 0.00508         # m, mid-line (box, diamond)
     # points = [[x, y], ...]  # m, mid-line, counter-clockwise (polygon)
+    # theory = "shear-flow"   # optional section theory: "librescu-song" (default, the thesis's) | "shear-flow"
 
     [laminate]              # CUS: the same laminate on every wall, in each wall's (s, z, n) frame
     material = "graphite-epoxy-table-3.1"   # a [materials.NAME] or a built-in name
@@ -126,7 +127,9 @@ def _parse_design(data: dict[str, Any], source: str) -> Design:
         raise ValueError(f"[section] shape = {shape!r} must be a string, one of {sorted(_SECTION_KEYS)}")
     if shape not in _SECTION_KEYS:
         raise ValueError(f"[section] shape = {shape!r} must be one of {sorted(_SECTION_KEYS)}")
-    check_keys("section", sec, _SECTION_KEYS[shape])
+    check_keys("section", sec, _SECTION_KEYS[shape], ("theory",))
+    if "theory" in sec:
+        analysis = _with_theory(analysis, sec["theory"])
 
     lam = parse_laminate(data["laminate"], materials, _n_walls(sec))
 
@@ -167,6 +170,16 @@ def _parse_analysis(table):
         solver = parse_solver(table)
         table = {k: v for k, v in table.items() if k not in SOLVER_KEYS}
     return parse_analysis(table), solver
+
+
+def _with_theory(analysis, theory):
+    """The discretisation with ``[section] theory`` set (a default one when there is no ``[analysis]``)."""
+    from jaxbeam.structure.discretisation import Discretisation
+    from jaxbeam.structure.section import THEORIES
+
+    if not isinstance(theory, str) or theory not in THEORIES:
+        raise ValueError(f"[section] theory = {theory!r} must be one of {list(THEORIES)}")
+    return (analysis or Discretisation()).replace(theory=theory)
 
 
 def _n_walls(sec: dict) -> int | None:

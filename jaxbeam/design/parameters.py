@@ -506,6 +506,10 @@ def design_table(design, values: Mapping[str, float], analysis=None, solver=None
     if analysis is not None:
         raw["analysis"] = analysis.as_table()
         raw.get("control", {}).pop("n_terms", None)
+        if analysis.theory != "librescu-song" or "theory" in design.raw["section"]:
+            raw["section"]["theory"] = analysis.theory  # the section theory lives in [section]
+        else:
+            raw["section"].pop("theory", None)
     if solver is not None:
         raw.setdefault("analysis", {}).update(solver.as_table())
     return raw
