@@ -15,7 +15,7 @@ import warnings
 
 import numpy as np
 
-from jaxbeam.cli.main import ANGLE, COUNT, POINTS, Number
+from jaxbeam.cli.main import ANGLE, COUNT, POINTS, Number, add_theory_arg
 
 #: option types checked before any model is built (jaxbeam.cli.main.check_values); K_p may have either sign
 #: (negative softens), K_v < 0 is negative damping
@@ -41,6 +41,7 @@ def _add_design_args(p: argparse.ArgumentParser, *, many_angles: bool = False) -
                    help="Galerkin terms per field (default the design's [analysis], else [control], else 10)")
     p.add_argument("--model", default=None, choices=["shearable", "unshearable", "extension-twist", "full"],
                    help="Galerkin model (default the design's [analysis] model, else shearable)")
+    add_theory_arg(p)
     p.add_argument("--kp", type=KP, default=None, help="proportional gain K_p (dimensionless, either sign)")
     p.add_argument("--kv", type=KV, default=None, help="velocity gain K_v (s, >= 0)")
 
@@ -80,12 +81,20 @@ def _load(args, angle: float | None):
     an = d.analysis
     n_terms = args.n_terms or (an.n_terms if an is not None else st.n_terms)
     model = args.model or (an.model if an is not None else "shearable")
-    from jaxbeam.structure.discretisation import warn_dropped
+    from jaxbeam.structure.discretisation import DEFAULT_THEORY, warn_dropped
 
-    warn_dropped(d.beam, model, label)
+    args.resolved_theory = args.theory or (an.theory if an is not None else DEFAULT_THEORY)
+    warn_dropped(d.beam, model, label, theory=args.resolved_theory)
     st = ControlSettings(gains=gains(kp, kv), lqr=st.lqr, n_terms=n_terms, n_modes=st.n_modes)
     args.design_solver = d.solver  # the design's [analysis] solver (closed-loop honours it)
     return label, d.beam, layout, st, model
+
+
+def _discretisation(args, model: str, settings):
+    """The command's discretisation: ``model``, the settings' n_terms and the resolved section theory."""
+    from jaxbeam.structure.discretisation import Discretisation
+
+    return Discretisation(model, settings.n_terms, theory=args.resolved_theory)
 
 
 def _cmd_closed_loop(args) -> int:
@@ -95,9 +104,8 @@ def _cmd_closed_loop(args) -> int:
     from jaxbeam.control.reduced import DEFAULT_N_STATIC
     from jaxbeam.control.solver import Solver, retained_modes_for
     from jaxbeam.structure.assembled import assemble_structure
-    from jaxbeam.structure.discretisation import Discretisation
 
-    sys = assemble_structure(beam, layout, discretisation=Discretisation(model, st.n_terms))  # once, compiled
+    sys = assemble_structure(beam, layout, discretisation=_discretisation(args, model, st))  # once, compiled
     # --solver, else the design's [analysis] solver (an optimum.toml records the optimizer's), else the full reference
     solver = Solver(args.solver) if args.solver is not None else (getattr(args, "design_solver", None) or Solver("full"))
     if solver.name == "reduced":  # retain 4 modes beyond those listed (the rule of optimize.model.WingModel)
@@ -111,6 +119,7 @@ def _cmd_closed_loop(args) -> int:
     out = {
         "design": label,
         "model": model,
+        "theory": args.resolved_theory,
         "n_terms": st.n_terms,
         "solver": solver.as_table(),
         "kp": np.asarray(st.gains.kp).tolist(),
@@ -137,15 +146,15 @@ def _cmd_closed_loop(args) -> int:
     conv = None
     if args.convergence:
         from jaxbeam.dynamics.convergence import convergence
-        from jaxbeam.structure.discretisation import Discretisation
 
-        conv = convergence(beam, layout, discretisation=Discretisation(model, st.n_terms), gains=st.gains,
+        conv = convergence(beam, layout, discretisation=_discretisation(args, model, st), gains=st.gains,
                            n_modes=st.n_modes)
         out["convergence"] = conv.as_dict()
     if args.json:
         from jaxbeam.provenance import provenance
 
-        out["provenance"] = provenance("jaxbeam closed-loop", model=model, n_terms=st.n_terms, solver=solver.name)
+        out["provenance"] = provenance("jaxbeam closed-loop", model=model, n_terms=st.n_terms, solver=solver.name,
+                                       theory=args.resolved_theory)
         print(json.dumps(out, indent=2))
         return 0
     print(f"{label}: C11 = {out['c11']:.6g} N m/rad, C22 = {out['c22']:.6g} N m/rad, "
@@ -177,7 +186,6 @@ def _cmd_gain_sweep(args) -> int:
     from jaxbeam.control.closed_loop import gain_sweep
     from jaxbeam.plotting import gain_sweep_figure
     from jaxbeam.structure.assembled import assemble_structure
-    from jaxbeam.structure.discretisation import Discretisation
 
     if args.gain == "kv" and lo > 0:
         values = np.geomspace(lo, hi, args.points)
@@ -186,7 +194,7 @@ def _cmd_gain_sweep(args) -> int:
     sweeps, rows = {}, []
     for i, a in enumerate(angles):
         label, beam, layout, st, model = first if i == 0 else _load(args, a)
-        sys = assemble_structure(beam, layout, discretisation=Discretisation(model, st.n_terms))
+        sys = assemble_structure(beam, layout, discretisation=_discretisation(args, model, st))
         s = gain_sweep(sys, args.gain, values, base=st.gains, n_track=args.modes)
         sweeps[0.0 if a is None else a] = s
         for k, gval in enumerate(s.gains):
@@ -215,7 +223,9 @@ def _cmd_response(args) -> int:
     from jaxbeam.control.closed_loop import gains
     from jaxbeam.control.response import impulse_response
     from jaxbeam.plotting import response_figure
+    from jaxbeam.structure.assembled import assemble_structure
 
+    sys = assemble_structure(beam, layout, discretisation=_discretisation(args, model, st))  # once, compiled
     t = np.linspace(0.0, args.t_end, args.points)
     laws = args.law
     hist, cols = {}, {"t_s": t}
@@ -225,8 +235,8 @@ def _cmd_response(args) -> int:
             raise ValueError("--law proportional needs a non-zero --kp (or kp in [control])")
         if law == "velocity" and not np.any(np.asarray(g.kv)):
             raise ValueError("--law velocity needs a non-zero --kv (or kv in [control])")
-        r = impulse_response(beam, layout, t, law=law, g=g if law != "none" else gains(),
-                             weights=st.lqr, direction=args.direction, n_terms=st.n_terms, model=model)
+        r = impulse_response(sys, t, law=law, g=g if law != "none" else gains(), weights=st.lqr,
+                             direction=args.direction)
         hist[law] = (np.asarray(r.tip_deflection), np.asarray(r.tip_rotation))
         cols[f"{law}_deflection_m"] = hist[law][0]
         cols[f"{law}_rotation_rad"] = hist[law][1]

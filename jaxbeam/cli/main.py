@@ -138,7 +138,19 @@ def _add_design_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("design", nargs="?", help="DESIGN.toml (see README)")
     p.add_argument("--example", choices=["box-beam", "diamond-wing"], help="a built-in thesis design instead of a file")
     p.add_argument("--ply-angle", type=ANGLE, default=None, metavar="DEG", help="[theta]6 ply angle for --example (deg, default 0)")
+    add_theory_arg(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+#: ``jaxbeam.structure.section.THEORIES`` without importing it (tests/test_startup.py checks they match)
+THEORIES = ("librescu-song", "shear-flow")
+
+
+def add_theory_arg(p: argparse.ArgumentParser) -> None:
+    """``--theory``: the section theory; overrides the file's ``[section] theory`` / ``[model] theory``."""
+    p.add_argument("--theory", choices=THEORIES, default=None,
+                   help="section theory (overrides the file's; default the file's, else librescu-song, the "
+                        "thesis's): shear-flow matches VABS for off-axis lay-ups (docs/theory.md section 10)")
 
 
 def load_design_from_args(args):
@@ -167,7 +179,8 @@ def discretisation_from_args(args, design):
     from jaxbeam.structure.discretisation import Discretisation
 
     base = design.analysis if design.analysis is not None else Discretisation()
-    return base.replace(n_terms=getattr(args, "n_terms", None), model=getattr(args, "model", None))
+    return base.replace(n_terms=getattr(args, "n_terms", None), model=getattr(args, "model", None),
+                        theory=getattr(args, "theory", None))
 
 
 def _cmd_variables(args) -> int:
@@ -193,8 +206,8 @@ def _cmd_modes(args) -> int:
 
     disc = discretisation_from_args(args, d)
     args.n_terms, args.model = disc.n_terms, disc.model
-    warn_dropped(d.beam, disc.model, d.source)
-    m = modes(d.beam, n_terms=disc.n_terms, model=disc.model)
+    warn_dropped(d.beam, disc.model, d.source, theory=disc.theory)
+    m = modes(d.beam, n_terms=disc.n_terms, model=disc.model, theory=disc.theory)
     f = np.asarray(m.frequencies)
     labels = m.labels()
     k = min(args.count, f.size)
@@ -206,13 +219,15 @@ def _cmd_modes(args) -> int:
     if args.json:
         from jaxbeam.provenance import provenance
 
-        out = {"frequencies_rad_s": f[:k].tolist(), "labels": labels[:k], "n_terms": args.n_terms, "model": args.model}
+        out = {"frequencies_rad_s": f[:k].tolist(), "labels": labels[:k], "n_terms": args.n_terms, "model": args.model,
+               "theory": disc.theory}
         if conv is not None:
             out["convergence"] = conv.as_dict()
-        out["provenance"] = provenance("jaxbeam modes", model=disc.model, n_terms=disc.n_terms, design=d.source)
+        out["provenance"] = provenance("jaxbeam modes", model=disc.model, n_terms=disc.n_terms, design=d.source,
+                                       theory=disc.theory)
         print(json.dumps(out))
         return 0
-    print(f"{d.source}: {args.model} model, n_terms = {args.n_terms}")
+    print(f"{d.source}: {args.model} model, n_terms = {args.n_terms}, {disc.theory} section")
     print(f"{'mode':>4}  {'omega (rad/s)':>14}  {'f (Hz)':>12}  label        energy shares ({', '.join(m.groups)})")
     shares = m.cluster_shares()
     for i in range(k):
@@ -229,32 +244,47 @@ def _cmd_section(args) -> int:
     d = load_design_from_args(args)
     import jax
 
+    from jaxbeam.structure import section_matrices as sm
     from jaxbeam.structure.section import STRAIN_NAMES, section_properties
 
+    theory = discretisation_from_args(args, d).theory
     # one compiled program (a hit in the persistent cache after the first run) instead of ~150 op-by-op ones:
     # 0.24 s instead of 1.1 s with a warm cache
-    sec = jax.jit(section_properties, static_argnames="n_gauss")(d.beam.points, d.beam.walls)
+    sec = jax.jit(section_properties, static_argnames=("n_gauss", "theory"))(d.beam.points, d.beam.walls,
+                                                                              theory=theory)
     a, b = np.asarray(sec.a), np.asarray(sec.b)
+    compliance = np.asarray(sm.classical_compliance(a))
     out = {
+        "theory": theory,
         "a": {f"a{i + 1}{j + 1}": float(a[i, j]) for i in range(7) for j in range(7)},
         "b": {f"b{i + 1}": float(b[i]) for i in range(18)},
         "area": float(sec.area),
         "perimeter": float(sec.perimeter),
         "psi": np.asarray(sec.psi).tolist(),
         "centroid": np.asarray(sec.centroid).tolist(),
+        "classical": {"order": list(sm.CLASSICAL_ORDER), "compliance": compliance.tolist(),
+                      "stiffness": np.linalg.inv(compliance).tolist(),
+                      "units": "N, N m, N m^2 (compliance: their inverses); signs per docs/theory.md section 10.4"},
+        "timoshenko": {"order": list(sm.TIMOSHENKO_ORDER), "strains": [sm.STRAIN_OF[k] for k in sm.TIMOSHENKO_ORDER],
+                       "stiffness": np.asarray(sm.timoshenko_stiffness(a)).tolist(),
+                       "mass": np.asarray(sm.timoshenko_mass(sec.mu)).tolist(),
+                       "units": "per unit length: stiffness N, N m, N m^2; mass kg/m, kg, kg m"},
     }
     if args.json:
         from jaxbeam.provenance import provenance
 
-        print(json.dumps({**out, "provenance": provenance("jaxbeam section", design=d.source, theory="librescu-song")}))
+        print(json.dumps({**out, "provenance": provenance("jaxbeam section", design=d.source, theory=theory)}))
         return 0
-    print(f"{d.source}: enclosed area {out['area']:.6g} m^2, perimeter {out['perimeter']:.6g} m")
+    print(f"{d.source}: {theory} section, enclosed area {out['area']:.6g} m^2, perimeter {out['perimeter']:.6g} m")
     print("stiffness quantities a_ij (SI; indices 1..7 = " + ", ".join(STRAIN_NAMES) + ")")
     for i in range(7):
         print("  " + " ".join(f"{a[i, j]:12.5g}" for j in range(7)))
     print("reduced mass terms b_i (SI)")
     for i in range(0, 18, 6):
         print("  " + "  ".join(f"b{k + 1}={b[k]:.6g}" for k in range(i, i + 6)))
+    print("classical compliance (" + ", ".join(sm.CLASSICAL_ORDER) + "; 1/N, 1/(N m), 1/(N m^2))")
+    for row in compliance:
+        print("  " + " ".join(f"{v:12.5g}" for v in row))
     return 0
 
 
@@ -281,7 +311,7 @@ def _cmd_validate(args) -> int:
     return 1 if bad else 0
 
 
-_PLUGINS = ("jaxbeam.cli.timoshenko", "jaxbeam.cli.control", "optimize.cli")
+_PLUGINS = ("jaxbeam.cli.timoshenko", "jaxbeam.cli.control", "jaxbeam.cli.static", "optimize.cli")
 
 
 def build_parser() -> argparse.ArgumentParser:
