@@ -1,0 +1,202 @@
+"""The section theory chosen once and honoured on every path: DESIGN.toml, PROBLEM/SWEEP [model], --theory, the
+Python API (modes, assembled structure, full and reduced closed loop, WingModel), and section --json's matrices."""
+
+import copy
+import json
+
+import jax
+import numpy as np
+import pytest
+
+import jaxbeam
+from jaxbeam.cli import main
+from jaxbeam.cli import main as cli_main_module
+from jaxbeam.design.file import example_raw, parse_design
+from jaxbeam.structure import section_matrices as sm
+from jaxbeam.structure.discretisation import Discretisation
+from jaxbeam.structure.section import THEORIES, section_properties
+from jaxbeam.structure.shear_flow import condense_shear, model_stiffness, shear_flow_stiffness
+
+SF = "shear-flow"
+_stiffness = jax.jit(lambda p, w: section_properties(p, w, theory=SF).a)
+
+
+def _run(capsys, *argv):
+    rc = main(list(argv))
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def _box(theta=30.0, theory=None):
+    raw = example_raw("box-beam", theta)
+    if theory is not None:
+        raw = copy.deepcopy(raw)
+        raw["section"]["theory"] = theory
+    return parse_design(raw, source="test box")
+
+
+def test_cli_theory_names_match_the_model():
+    import sys
+
+    assert sys.modules["jaxbeam.cli.main"].THEORIES == THEORIES
+    assert cli_main_module is not None
+
+
+def test_design_file_theory_is_parsed_and_checked():
+    d = _box(theory=SF)
+    assert d.analysis.theory == SF and d.analysis.model == "shearable"
+    assert _box().analysis is None
+    with pytest.raises(ValueError, match=r"\[section\] theory = 'vabs' must be one of"):
+        _box(theory="vabs")
+    with pytest.raises(ValueError, match="section theory 'x'"):
+        Discretisation(theory="x")
+
+
+@pytest.mark.slow  # >10 s cold: new compilations under the shear-flow theory
+def test_design_theory_reaches_the_structure_and_modes():
+    d = _box(theory=SF)
+    s = jaxbeam.assemble_structure(d, discretisation=d.analysis.replace(n_terms=4))
+    f_struct = np.asarray(s.modes().frequencies[:4])
+    f_sf = np.asarray(jaxbeam.modes(d.beam, theory=SF, n_terms=4).frequencies[:4])
+    f_ls = np.asarray(jaxbeam.modes(d.beam, n_terms=4).frequencies[:4])
+    np.testing.assert_allclose(f_struct, f_sf, rtol=1e-10)
+    assert np.max(np.abs(f_sf / f_ls - 1)) > 1e-2  # the theories differ for this off-axis box
+
+
+def test_models_without_shear_take_the_classical_stiffness():
+    """unshearable / extension-twist under shear-flow see C5 (shear forces zero), not the fixed-shear block."""
+    d = _box(45.0)
+    b = d.beam
+    a = np.asarray(_stiffness(b.points, b.walls))
+    cond = np.asarray(condense_shear(a))
+    np.testing.assert_allclose(np.asarray(model_stiffness(a, "unshearable", SF)), cond)
+    np.testing.assert_allclose(np.asarray(model_stiffness(a, "shearable", SF)), a)
+    np.testing.assert_allclose(np.asarray(model_stiffness(a, "unshearable", "librescu-song")), a)
+    # the condensed stiffness is the classical-with-warping C5 of the construction
+    o = [0, 1, 2, 5, 6]
+    scale = np.sqrt(np.outer(np.diag(cond)[o], np.diag(cond)[o]))
+    a2, C5 = _c5(b)
+    np.testing.assert_allclose(np.asarray(a2), a, rtol=1e-12, atol=1e-12 * np.max(np.abs(a)))
+    np.testing.assert_allclose(cond[np.ix_(o, o)] / scale, np.asarray(C5) / scale, atol=1e-10)
+    assert np.all(cond[3:5] == 0) and np.all(cond[:, 3:5] == 0)
+
+
+def _c5(b):
+    """(a, C5) of shear_flow_stiffness for a beam, by re-deriving its geometric inputs as section_properties does."""
+    import jax.numpy as jnp
+
+    from jaxbeam.structure.laminate import hoop_free_stiffness
+    from jaxbeam.structure.section import wall_stiffness
+
+    P = jnp.asarray(b.points)
+    V = P.shape[0]
+    ls = wall_stiffness(b.walls, V)
+    Kc = hoop_free_stiffness(ls)
+    K11, G = Kc[:, 0, 0], Kc[:, 1, 1]
+    Pn = jnp.roll(P, -1, axis=0)
+    dd = Pn - P
+    ell = jnp.sqrt(jnp.sum(dd * dd, 1))
+    cx, cy = dd[:, 0] / ell, dd[:, 1] / ell
+    mid = 0.5 * (P + Pn)
+    cen = jnp.sum((K11 * ell)[:, None] * mid, 0) / jnp.sum(K11 * ell)
+    P0 = P - cen
+    x0, y0 = P0[:, 0], P0[:, 1]
+    area = 0.5 * jnp.sum(x0 * jnp.roll(y0, -1) - jnp.roll(x0, -1) * y0)
+    rn = x0 * cy - y0 * cx
+    psi = 2.0 * area / (G * jnp.sum(ell / G))
+    slope = rn - psi
+    F = jnp.concatenate([jnp.zeros(1), jnp.cumsum(slope * ell)[:-1]])
+    F = F - jnp.sum(K11 * ell * (F + 0.5 * slope * ell)) / jnp.sum(K11 * ell)
+    return shear_flow_stiffness(Kc, ls.As[:, 0, 0], ell, cx, cy, x0, y0, area, F, slope, 2)
+
+
+_c5 = jax.jit(_c5)
+
+
+@pytest.mark.slow  # >10 s cold: new compilations under the shear-flow theory
+def test_closed_loop_full_and_reduced_agree_under_shear_flow():
+    from jaxbeam.control.closed_loop import closed_loop, gains
+    from jaxbeam.structure.piezo import default_layout
+
+    beam = jaxbeam.diamond_wing(30.0)
+    layout = default_layout("diamond-wing")
+    g = gains(0.0, 0.05)
+    full = closed_loop(beam, layout, g, n_terms=4, theory=SF)
+    red = closed_loop(beam, layout, g, n_terms=4, theory=SF, solver="reduced", retained_modes=6, static_orders=2)
+    ls = closed_loop(beam, layout, g, n_terms=4)
+    np.testing.assert_allclose(np.asarray(red.damping[:2]), np.asarray(full.damping[:2]), rtol=1e-6)
+    assert int(full.status) == 0
+    assert abs(float(full.damping[0]) / float(ls.damping[0]) - 1) > 1e-3
+
+
+@pytest.mark.slow  # >10 s cold: new compilations under the shear-flow theory
+def test_wing_model_theory_outputs_and_gradient():
+    from optimize.model import WingModel
+
+    wm = WingModel(base="box-beam", n_terms=4, n_frequencies=2, theory=SF)
+    assert wm.discretisation.theory == SF
+    f = jax.jit(lambda v: wm.outputs({"ply_angle": v})["frequencies"])
+    f_direct = np.asarray(jaxbeam.modes(jaxbeam.box_beam_table_3_1(30.0), n_terms=4, theory=SF).frequencies[:2])
+    np.testing.assert_allclose(np.asarray(f(30.0)), f_direct, rtol=1e-10)
+    g = jax.grad(lambda v: wm.outputs({"ply_angle": v})["frequencies"][0])(30.0)
+    assert np.isfinite(float(g)) and float(g) != 0.0
+    with pytest.raises(ValueError, match="section theory"):
+        WingModel(base="box-beam", theory="bad")
+
+
+def test_problem_model_theory_is_parsed():
+    from optimize.config import parse_model
+
+    assert parse_model({"base": "box-beam", "theory": SF, "n_terms": 4}).theory == SF
+    with pytest.raises(ValueError, match=r"\[model\] theory = 'vabs'"):
+        parse_model({"base": "box-beam", "theory": "vabs"})
+
+
+def test_section_json_matrices_and_theory_override(tmp_path, capsys):
+    import tomli_w
+
+    p = tmp_path / "d.toml"
+    p.write_text(tomli_w.dumps(_box(30.0, theory=SF).raw))
+    rc, out, _ = _run(capsys, "section", str(p), "--json")
+    assert rc == 0
+    d_sf = json.loads(out)
+    assert d_sf["theory"] == SF and d_sf["provenance"]["theory"] == SF
+    rc, out, _ = _run(capsys, "section", str(p), "--theory", "librescu-song", "--json")
+    d_ls = json.loads(out)
+    assert d_ls["theory"] == "librescu-song"
+    for d in (d_sf, d_ls):
+        c = d["classical"]
+        assert c["order"] == ["extension", "flap_bending", "chord_bending", "twist"]
+        C, K = np.asarray(c["compliance"]), np.asarray(c["stiffness"])
+        np.testing.assert_allclose(C @ K, np.eye(4), atol=1e-9)
+        t = d["timoshenko"]
+        assert t["order"] == ["extension", "shear_x", "shear_y", "twist", "flap_bending", "chord_bending"]
+        Kt, Mt = np.asarray(t["stiffness"]), np.asarray(t["mass"])
+        np.testing.assert_allclose(Kt, Kt.T, rtol=1e-12, atol=1e-12 * np.max(np.abs(Kt)))
+        assert np.all(np.linalg.eigvalsh(Kt) > 0) and Mt.shape == (6, 6)
+        # the classical compliance is the block of the inverse of the Timoshenko stiffness
+        S = np.linalg.inv(Kt)[np.ix_([0, 4, 5, 3], [0, 4, 5, 3])]
+        np.testing.assert_allclose(C, S, rtol=1e-9, atol=1e-12 * np.max(np.abs(S)))
+        assert Mt[0, 0] == pytest.approx(d["b"]["b1"])  # mass per unit length b1
+    # the [30]6 CUS box: the shear-flow chord bending is softer than Librescu-Song's (docs §10.5)
+    assert d_sf["classical"]["compliance"][2][2] > 1.05 * d_ls["classical"]["compliance"][2][2]
+    # and the modes command follows the file, then the override
+    rc, out, _ = _run(capsys, "modes", str(p), "--json", "--count", "2")
+    assert json.loads(out)["theory"] == SF
+    rc, out, _ = _run(capsys, "modes", str(p), "--json", "--count", "2", "--theory", "librescu-song")
+    assert json.loads(out)["theory"] == "librescu-song"
+
+
+def test_bad_theory_option_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["modes", "--example", "box-beam", "--theory", "vabs"])
+    assert e.value.code == 2
+    assert "invalid choice: 'vabs'" in capsys.readouterr().err
+
+
+def test_section_matrices_classical_of_librescu_song_is_its_inverse_block():
+    b = jaxbeam.box_beam_table_3_1(30.0)
+    a = np.asarray(section_properties(b.points, b.walls).a)
+    idx = [0, 1, 2, 3, 4, 6]
+    S = np.linalg.inv(a[np.ix_(idx, idx)])[np.ix_([0, 2, 1, 5], [0, 2, 1, 5])]
+    np.testing.assert_allclose(np.asarray(sm.classical_compliance(a)), S, rtol=1e-10)
