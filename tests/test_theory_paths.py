@@ -200,3 +200,17 @@ def test_section_matrices_classical_of_librescu_song_is_its_inverse_block():
     idx = [0, 1, 2, 3, 4, 6]
     S = np.linalg.inv(a[np.ix_(idx, idx)])[np.ix_([0, 2, 1, 5], [0, 2, 1, 5])]
     np.testing.assert_allclose(np.asarray(sm.classical_compliance(a)), S, rtol=1e-10)
+
+
+def test_shear_flow_transverse_shear_stiffness_against_vabs():
+    """The [0]6 VABS box: shear-flow's Timoshenko shear stiffnesses within 4 % of VABS (the thesis's section: 58 %
+    and 249 % too stiff, docs/theory.md §10.2), and the [30/0]3 ones with NABSA's thin-wall values to 2 %."""
+    from jaxbeam.cases.section_theories import vabs_timoshenko_table
+
+    rows = {(r["layup"], r["entry"]): r for r in vabs_timoshenko_table()}
+    for entry in ("K11", "K22"):
+        r = rows[("layup1", entry)]
+        assert abs(r["shear-flow"] / r["vabs"] - 1) < 0.04
+        assert r["librescu-song"] / r["vabs"] > 1.5
+        r2 = rows[("layup2", entry)]
+        assert abs(r2["shear-flow"] / r2["nabsa"] - 1) < 0.02
