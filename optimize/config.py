@@ -6,6 +6,8 @@ PROBLEM.toml (all SI; angles in degrees; mode numbers 1-based)::
     base = "diamond-wing"        # "diamond-wing" | "box-beam"
     n_terms = 8                  # Galerkin terms per field
     # theory = "shear-flow"      # section theory: "librescu-song" (default, the thesis's) | "shear-flow" (docs §10)
+    # tip_load = [0, 10, 0, 0, 0, 0]  # static tip load F_x, F_y, F_z (N), M_x, M_y, M_z (N m right-handed): the
+    #                                 # output tip_twist (rad) for tip-twist objectives/bounds; needs model = "full"
     n_frequencies = 4            # modes kept in the outputs
     piezo = true                 # default PZT layout, closed loop (needed for damping objectives)
     # solver = "reduced"         # closed loop: "reduced" (default; 2m + 4p states) | "full" (2N states)
@@ -20,14 +22,15 @@ PROBLEM.toml (all SI; angles in degrees; mode numbers 1-based)::
     kp = 0.0
 
     [objective]
-    type = "max-min-damping"     # | "frequency-placement" | "max-separation" | "min-mass"
+    type = "max-min-damping"     # | "frequency-placement" | "max-separation" | "min-mass" | "tip-twist"
     modes = [1, 2]               # max-min-damping: smooth minimum over these modes
     tau = 1e-3                   # smooth-min temperature (damping units)
     # targets = [600.0]          # frequency-placement: rad/s, one per mode
     # tolerance = 1e-4           # frequency-placement: relative residual required for success
+    # target = 0.0174533         # tip-twist: phi(L) in rad under [model] tip_load
 
     [[constraints]]              # optional, any number
-    type = "frequency-floor"     # | "frequency-ceiling" | "mass-budget"
+    type = "frequency-floor"     # | "frequency-ceiling" | "mass-budget" | "tip-twist-min" | "tip-twist-max" (rad)
     mode = 1
     value = 80.0                 # rad/s (kg for mass-budget)
 
@@ -128,7 +131,7 @@ def check_workers(what: str, workers: int, force: bool = False) -> int:
 
 
 _MODEL_KEYS = ("base", "design", "n_terms", "n_frequencies", "piezo", "piezo_thickness", "n_plies", "model", "theory",
-               "solver", "retained_modes", "static_orders")
+               "solver", "retained_modes", "static_orders", "tip_load")
 
 
 def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None) -> WingModel:
@@ -158,6 +161,12 @@ def parse_model(t: dict, base_dir: Path | None = None, links: dict | None = None
         if t["model"] not in MODELS:
             raise ValueError(f"[model] model = {t['model']!r} must be one of {sorted(MODELS)}")
         kw["model"] = t["model"]
+    if "tip_load" in t:
+        v = t["tip_load"]
+        if not isinstance(v, list) or len(v) != 6:
+            raise ValueError(f"[model] tip_load = {v!r} must be a list of six numbers: F_x, F_y, F_z (N), "
+                             "M_x, M_y, M_z (N m, right-handed)")
+        kw["tip_load"] = tuple(number("model", "tip_load", x) for x in v)
     if "theory" in t:
         if t["theory"] not in THEORIES:
             raise ValueError(f"[model] theory = {t['theory']!r} must be one of {list(THEORIES)}")
@@ -266,11 +275,12 @@ def _modes(where, v) -> tuple[int, ...]:
 def parse_objective(t: dict):
     """``[objective]`` → ``(objective, target tolerance or None)``; what it needs of the model is checked by
     :func:`check_objective` once the model is built."""
-    t = check_keys("objective", t, ("type",), ("modes", "tau", "targets", "tolerance", "weights", "lower_mode", "upper_mode"))
+    t = check_keys("objective", t, ("type",), ("modes", "tau", "targets", "tolerance", "weights", "lower_mode", "upper_mode",
+                                               "target"))
     kind = t["type"]
     allowed = {
         "max-min-damping": ("modes", "tau"), "frequency-placement": ("modes", "targets", "tolerance", "weights"),
-        "max-separation": ("lower_mode", "upper_mode"), "min-mass": (),
+        "max-separation": ("lower_mode", "upper_mode"), "min-mass": (), "tip-twist": ("target",),
     }
     if kind not in allowed:
         raise ValueError(f"[objective] type = {kind!r} must be one of {sorted(allowed)}")
@@ -296,6 +306,10 @@ def parse_objective(t: dict):
     elif kind == "max-separation":
         o = obj.MaximizeSeparation(integer("objective", "lower_mode", t.get("lower_mode", 1)) - 1,
                                    integer("objective", "upper_mode", t.get("upper_mode", 2)) - 1)
+    elif kind == "tip-twist":
+        if "target" not in t:
+            raise ValueError("[objective] tip-twist needs target (rad)")
+        o = obj.TipTwistTarget(_in("objective", "target", t["target"], Domain(), "rad"))
     else:
         o = obj.MinimizeMass()
     return o, tol
@@ -305,6 +319,8 @@ def check_objective(o, model: WingModel) -> None:
     """What the objective needs of the model: piezo layers for damping, modes within ``n_frequencies``."""
     if isinstance(o, obj.MaximizeMinDamping) and not model.piezo:
         raise ValueError("[objective] max-min-damping needs [model] piezo = true")
+    if isinstance(o, obj.TipTwistTarget) and model.tip_load is None:
+        raise ValueError("[objective] tip-twist needs [model] tip_load = [F_x, F_y, F_z, M_x, M_y, M_z]")
     for m in getattr(o, "modes", ()):
         if m >= model.n_frequencies:
             raise ValueError(f"[objective] mode {m + 1} exceeds [model] n_frequencies = {model.n_frequencies}")
@@ -325,14 +341,19 @@ def parse_constraints(items) -> tuple:
             out.append(cls(mode, _in(where, "value", c["value"], _POSITIVE, "rad/s")))
         elif kind == "mass-budget":
             out.append(obj.MassBudget(_in(where, "value", c["value"], _POSITIVE, "kg")))
+        elif kind in ("tip-twist-min", "tip-twist-max"):
+            out.append(obj.TipTwistBound(_in(where, "value", c["value"], Domain(), "rad"), kind == "tip-twist-min"))
         else:
-            raise ValueError(f"[{where}] type = {kind!r} must be frequency-floor, frequency-ceiling or mass-budget")
+            raise ValueError(f"[{where}] type = {kind!r} must be frequency-floor, frequency-ceiling, mass-budget, "
+                             "tip-twist-min or tip-twist-max")
     return tuple(out)
 
 
 def check_constraints(constraints, model: WingModel) -> None:
-    """Every constrained mode within the model's ``n_frequencies``."""
+    """Every constrained mode within the model's ``n_frequencies``; tip-twist bounds need a ``tip_load``."""
     for k, c in enumerate(constraints):
+        if isinstance(c, obj.TipTwistBound) and model.tip_load is None:
+            raise ValueError(f"[constraints[{k}]] {c.describe()} needs [model] tip_load")
         mode = getattr(c, "mode", None)
         if mode is not None and mode >= model.n_frequencies:
             raise ValueError(f"[constraints[{k}]] mode {mode + 1} exceeds [model] n_frequencies = "
@@ -483,7 +504,8 @@ def parse_sweep(data: dict, source: str = "<dict>", base_dir: Path | None = None
         if track and (len(parsed) != 1 or method != "grid" or model.piezo):
             raise ValueError("[output] track = true needs a 1-D grid sweep of the free-vibration model (piezo = false)")
         closed_loop = {"damping", "damped_frequencies", "max_real_part"}
-        allowed = {"frequencies", "mass"} | (closed_loop if model.piezo else set())
+        allowed = ({"frequencies", "mass"} | (closed_loop if model.piezo else set())
+                   | ({"tip_twist"} if model.tip_load is not None else set()))
         if not isinstance(keys, list) or not keys or any(k not in allowed for k in keys):
             raise ValueError(f"[output] keys = {keys!r} must be a non-empty list from {sorted(allowed)}")
         space = DesignSpace.create([v for v, _ in parsed], fixed)

@@ -34,6 +34,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import math
 
 import jax
 import jax.numpy as jnp
@@ -91,6 +92,10 @@ class WingModel:
         model: Galerkin model name; default the design's ``[analysis]`` model, else ``"shearable"``.
         theory: section theory, ``"librescu-song"`` or ``"shear-flow"`` (docs/theory.md §10); default the
             design's ``[section] theory``, else ``"librescu-song"``.
+        tip_load: ``(F_x, F_y, F_z, M_x, M_y, M_z)`` static tip load (N, N m right-handed about x, y, z); when given,
+            the outputs include ``tip_twist``, φ(L) in rad under it (wash-in > 0, wash-out < 0 about +z;
+            :func:`jaxbeam.dynamics.static.tip_twist`, the host beam with its piezo plies as structure). Needs a model
+            with φ (``"full"``, ``"extension-twist"``).
         links: ``((name, ((member, coefficient), …)), …)`` linked variables.
         solver: closed-loop solver with piezo, ``"reduced"`` or ``"full"`` (see the module docstring); default
             the design's ``[analysis] solver``, else ``"reduced"``.
@@ -113,6 +118,7 @@ class WingModel:
     source: str = ""
     model: str | None = None
     theory: str | None = None
+    tip_load: tuple | None = None
     links: tuple = ()
     solver: str | None = None
     retained_modes: int | None = None
@@ -157,12 +163,27 @@ class WingModel:
         if self.theory is None:
             set_("theory", d.analysis.theory if d.analysis is not None else DEFAULT_THEORY)
         Discretisation(self.model, self.n_terms, theory=self.theory)  # validates all three
+        self._check_tip_load()
         if self.n_frequencies < 1:
             raise ValueError(f"n_frequencies={self.n_frequencies!r} must be >= 1")
         self._check_solver()
         set_("links", tuple((str(n), tuple((str(m), float(c)) for m, c in members)) for n, members in self.links))
         self._check_links()
         _warn_dropped(self.design, self.source, self.model, self.theory)
+
+    def _check_tip_load(self) -> None:
+        if self.tip_load is None:
+            return
+        from jaxbeam.dynamics.static import present_components
+
+        load = tuple(float(v) for v in self.tip_load)
+        if len(load) != 6 or not all(math.isfinite(v) for v in load) or not any(load):
+            raise ValueError(f"tip_load = {list(self.tip_load)!r} must be six finite numbers, not all zero "
+                             "(F_x, F_y, F_z in N; M_x, M_y, M_z in N m, right-handed)")
+        if "phi" not in present_components(self.model):
+            raise ValueError(f"tip_load: the tip twist needs a model with twist, not {self.model!r}; "
+                             "set [model] model = 'full'")
+        object.__setattr__(self, "tip_load", load)
 
     def _check_solver(self) -> None:
         set_ = functools.partial(object.__setattr__, self)
@@ -307,6 +328,16 @@ class WingModel:
         return {**out, "status": status, "invalid_reason": reason}
 
     def _outputs(self, b, layout, g) -> dict[str, jax.Array]:
+        out = self._dynamic_outputs(b, layout, g)
+        if self.tip_load is not None:
+            from jaxbeam.dynamics.static import TipLoad, tip_twist
+            from jaxbeam.structure.assembled import structure_of
+
+            s = structure_of(b, layout if self.piezo else None, self.discretisation)
+            out["tip_twist"] = tip_twist(s, TipLoad.from_right_handed(*self.tip_load))
+        return out
+
+    def _dynamic_outputs(self, b, layout, g) -> dict[str, jax.Array]:
         k = self.n_frequencies
         if not self.piezo:
             m = jaxbeam.modes(b, n_terms=self.n_terms, model=self.model, theory=self.theory)

@@ -107,6 +107,25 @@ class MinimizeMass:
         return "minimise mass"
 
 
+#: twist scale (rad) below which a tip-twist target or bound is measured in absolute terms
+TWIST_SCALE_FLOOR = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class TipTwistTarget:
+    """Place the static tip twist φ(L) (rad, the model's ``tip_load``) at ``target``: ((φ − φ*)/s)², s = max(|φ*|,
+    :data:`TWIST_SCALE_FLOOR`) — wash-in (φ > 0) or wash-out (φ < 0) tailoring."""
+
+    target: float
+
+    def __call__(self, outputs, values):
+        s = max(abs(self.target), TWIST_SCALE_FLOOR)
+        return ((outputs["tip_twist"] - self.target) / s) ** 2
+
+    def describe(self):
+        return f"place the tip twist under the tip load at {self.target:g} rad"
+
+
 @dataclasses.dataclass(frozen=True)
 class ForbiddenBand:
     """Penalty that is zero outside (lo, hi) and grows quadratically inside it, for mode ``mode``."""
@@ -167,6 +186,23 @@ class FrequencyCeiling:
 
     def describe(self):
         return f"omega_{self.mode + 1} <= {self.value:g} rad/s"
+
+
+@dataclasses.dataclass(frozen=True)
+class TipTwistBound:
+    """φ(L) ≥ value (``lower``) or ≤ value (rad, under the model's ``tip_load``): g = ±(value − φ)/s ≤ 0,
+    s = max(|value|, :data:`TWIST_SCALE_FLOOR`)."""
+
+    value: float
+    lower: bool
+
+    def __call__(self, outputs, values):
+        s = max(abs(self.value), TWIST_SCALE_FLOOR)
+        g = (self.value - outputs["tip_twist"]) / s
+        return g if self.lower else -g
+
+    def describe(self):
+        return f"tip twist {'>=' if self.lower else '<='} {self.value:g} rad"
 
 
 @dataclasses.dataclass(frozen=True)

@@ -103,6 +103,7 @@ def plot_impulse_before_after(path, model, before: dict, after: dict, t_end: flo
 OUTPUT_LABELS = {
     "frequencies": "natural frequency [rad/s]", "damped_frequencies": "damped frequency [rad/s]",
     "damping": "damping factor ξ [–]", "mass": "mass [kg]", "max_real_part": "max Re λ [1/s]",
+    "tip_twist": "tip twist φ(L) under the tip load [rad]",
 }
 
 
