@@ -15,7 +15,7 @@ from jaxbeam.design.file import example_raw, parse_design
 from jaxbeam.structure import section_matrices as sm
 from jaxbeam.structure.discretisation import Discretisation
 from jaxbeam.structure.section import THEORIES, section_properties
-from jaxbeam.structure.shear_flow import condense_shear, model_stiffness, shear_flow_stiffness
+from jaxbeam.structure.shear_flow import condense_shear, model_stiffness
 
 SF = "shear-flow"
 _stiffness = jax.jit(lambda p, w: section_properties(p, w, theory=SF).a)
@@ -72,45 +72,8 @@ def test_models_without_shear_take_the_classical_stiffness():
     np.testing.assert_allclose(np.asarray(model_stiffness(a, "unshearable", SF)), cond)
     np.testing.assert_allclose(np.asarray(model_stiffness(a, "shearable", SF)), a)
     np.testing.assert_allclose(np.asarray(model_stiffness(a, "unshearable", "librescu-song")), a)
-    # the condensed stiffness is the classical-with-warping C5 of the construction
-    o = [0, 1, 2, 5, 6]
-    scale = np.sqrt(np.outer(np.diag(cond)[o], np.diag(cond)[o]))
-    a2, C5 = _c5(b)
-    np.testing.assert_allclose(np.asarray(a2), a, rtol=1e-12, atol=1e-12 * np.max(np.abs(a)))
-    np.testing.assert_allclose(cond[np.ix_(o, o)] / scale, np.asarray(C5) / scale, atol=1e-10)
+    # (that it equals C5 of the construction is tests/test_shear_flow.py's check)
     assert np.all(cond[3:5] == 0) and np.all(cond[:, 3:5] == 0)
-
-
-def _c5(b):
-    """(a, C5) of shear_flow_stiffness for a beam, by re-deriving its geometric inputs as section_properties does."""
-    import jax.numpy as jnp
-
-    from jaxbeam.structure.laminate import hoop_free_stiffness
-    from jaxbeam.structure.section import wall_stiffness
-
-    P = jnp.asarray(b.points)
-    V = P.shape[0]
-    ls = wall_stiffness(b.walls, V)
-    Kc = hoop_free_stiffness(ls)
-    K11, G = Kc[:, 0, 0], Kc[:, 1, 1]
-    Pn = jnp.roll(P, -1, axis=0)
-    dd = Pn - P
-    ell = jnp.sqrt(jnp.sum(dd * dd, 1))
-    cx, cy = dd[:, 0] / ell, dd[:, 1] / ell
-    mid = 0.5 * (P + Pn)
-    cen = jnp.sum((K11 * ell)[:, None] * mid, 0) / jnp.sum(K11 * ell)
-    P0 = P - cen
-    x0, y0 = P0[:, 0], P0[:, 1]
-    area = 0.5 * jnp.sum(x0 * jnp.roll(y0, -1) - jnp.roll(x0, -1) * y0)
-    rn = x0 * cy - y0 * cx
-    psi = 2.0 * area / (G * jnp.sum(ell / G))
-    slope = rn - psi
-    F = jnp.concatenate([jnp.zeros(1), jnp.cumsum(slope * ell)[:-1]])
-    F = F - jnp.sum(K11 * ell * (F + 0.5 * slope * ell)) / jnp.sum(K11 * ell)
-    return shear_flow_stiffness(Kc, ls.As[:, 0, 0], ell, cx, cy, x0, y0, area, F, slope, 2)
-
-
-_c5 = jax.jit(_c5)
 
 
 @pytest.mark.slow  # >10 s cold: new compilations under the shear-flow theory
