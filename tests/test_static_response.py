@@ -69,6 +69,8 @@ from jaxbeam.structure.materials import get_material
 from jaxbeam.structure.shear_flow import model_stiffness
 
 THEORIES = ("librescu-song", "shear-flow")
+#: the default run checks the new theory; the thesis's (same solver, another 7×7 a) runs in CI's slow phase
+THEORY_PARAMS = (pytest.param("librescu-song", marks=pytest.mark.slow), "shear-flow")
 _E, _CB, _FB, _CTS, _FTS, _W, _T = range(7)
 #: Galerkin terms of the warping cases (kL = 4): errors ≤ 3e-10 against the exact solution
 N_WARP = 8
@@ -204,7 +206,7 @@ def assert_matches_exact(s, kind, theory, model, load, L, rtol=1e-8, span_rtol=1
 # --- 1. isotropic Timoshenko cantilever ----------------------------------------------------------------
 
 
-@pytest.mark.parametrize("theory", THEORIES)
+@pytest.mark.parametrize("theory", THEORY_PARAMS)
 def test_isotropic_box_is_a_timoshenko_cantilever(theory):
     """v(L) = P L³/(3 EI) + P L/(k GA) with EI = a33 and kGA = a55 of the section's own theory (the shearable model
     is a Timoshenko beam with the 7×7 a of either theory); u(L) likewise with a22, a44. The basis spans the cubic
@@ -270,7 +272,7 @@ def test_right_handed_moments_turn_the_tip_the_right_way():
 # --- 2. restrained-warping torsion ----------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("theory", THEORIES)
+@pytest.mark.parametrize("theory", THEORY_PARAMS)
 def test_tip_torque_with_restrained_warping(theory):
     """Uniform torque T at the tip of the uncoupled isotropic box, warping restrained at the root (φ(0) = φ'(0) = 0,
     the W strain is −φ'', EΓ = a66, GJ = a77): φ(L) = (T/GJ)(L − tanh(kL)/k), k = √(GJ/EΓ) (module docstring).
@@ -295,7 +297,7 @@ def test_tip_torque_with_restrained_warping(theory):
 # --- 3. coupled sections --------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("theory", THEORIES)
+@pytest.mark.parametrize("theory", THEORY_PARAMS)
 def test_cus_extension_twist_matches_the_exact_solution(theory):
     """CUS [60]6 box (extension–twist a17), extension–twist model, tip F_z and M_z: the 2×2 (E, T) problem with
     restrained warping (module docstring; without the warping terms it is (w(L), φ(L)) = L·S·(F_z, M_z), S the
@@ -314,7 +316,7 @@ def test_cus_extension_twist_matches_the_exact_solution(theory):
     assert ex_long["w0"][0] == pytest.approx(1e3 * L * S[0, 1] * 10.0, rel=2e-3)
 
 
-@pytest.mark.parametrize("theory", THEORIES)
+@pytest.mark.parametrize("theory", THEORY_PARAMS)
 def test_coupled_box_full_model_matches_the_exact_solution(theory):
     """A box with [θ_i]6 walls (60, 60, −60, −60)° — CAS flanges (flap bending–twist a37), chord bending–twist a27,
     extension–shear a14 — under all six tip loads at once, full model: every field against the exact 6-strain
@@ -347,7 +349,7 @@ def _twist_functions(theory: str):
     return jax.jit(jax.value_and_grad(f))
 
 
-@pytest.mark.parametrize("theory", THEORIES)
+@pytest.mark.parametrize("theory", THEORY_PARAMS)
 def test_tip_twist_gradient_matches_finite_differences(theory):
     """d φ(L)/d θ_i over the four walls' ply angles (deg) of a coupled box, jax.grad vs central differences
     (h = 1e-3 deg: truncation and rounding both below 1e-9 relative)."""

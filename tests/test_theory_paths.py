@@ -143,10 +143,17 @@ def test_section_json_matrices_and_theory_override(tmp_path, capsys):
         assert Mt[0, 0] == pytest.approx(d["b"]["b1"])  # mass per unit length b1
     # the [30]6 CUS box: the shear-flow chord bending is softer than Librescu-Song's (docs §10.5)
     assert d_sf["classical"]["compliance"][2][2] > 1.05 * d_ls["classical"]["compliance"][2][2]
-    # and the modes command follows the file, then the override
-    rc, out, _ = _run(capsys, "modes", str(p), "--json", "--count", "2")
-    assert json.loads(out)["theory"] == SF
-    rc, out, _ = _run(capsys, "modes", str(p), "--json", "--count", "2", "--theory", "librescu-song")
+
+
+@pytest.mark.slow  # ~6 s cold: two modes compilations
+def test_modes_command_follows_the_file_then_the_override(tmp_path, capsys):
+    import tomli_w
+
+    p = tmp_path / "d.toml"
+    p.write_text(tomli_w.dumps(_box(30.0, theory=SF).raw))
+    rc, out, _ = _run(capsys, "modes", str(p), "--json", "--count", "2", "--n-terms", "4")
+    assert rc == 0 and json.loads(out)["theory"] == SF
+    rc, out, _ = _run(capsys, "modes", str(p), "--json", "--count", "2", "--n-terms", "4", "--theory", "librescu-song")
     assert json.loads(out)["theory"] == "librescu-song"
 
 
@@ -158,8 +165,10 @@ def test_bad_theory_option_is_a_usage_error(capsys):
 
 
 def test_section_matrices_classical_of_librescu_song_is_its_inverse_block():
+    from jaxbeam.structure.discretisation import section_stiffness
+
     b = jaxbeam.box_beam_table_3_1(30.0)
-    a = np.asarray(section_properties(b.points, b.walls).a)
+    a = np.asarray(section_stiffness(b.points, b.walls))
     idx = [0, 1, 2, 3, 4, 6]
     S = np.linalg.inv(a[np.ix_(idx, idx)])[np.ix_([0, 2, 1, 5], [0, 2, 1, 5])]
     np.testing.assert_allclose(np.asarray(sm.classical_compliance(a)), S, rtol=1e-10)
