@@ -237,6 +237,7 @@ def _box_batch(angles, thicknesses):
     return a, S, C5, shear_flow.condense_shear(a)
 
 
+@pytest.mark.slow  # 2-5 s cold each: the default run keeps one case per check (5-minute budget)
 @pytest.mark.parametrize("cas", [False, True], ids=["CUS", "CAS"])
 def test_random_designs_a_spd_and_exact_construction(cas):
     angles, t = _random_box_designs(3 + cas, cas)
@@ -329,6 +330,7 @@ def _central_difference(i, v):
     return (objective(*xp) - objective(*xm)) / (2 * h)
 
 
+@pytest.mark.slow  # 2-5 s cold each: the default run keeps one case per check (5-minute budget)
 def test_every_coupling_of_the_pentagon_is_present():
     # the derivative checks below see all 16 entries: no coupling vanishes on this design
     S, scale = s0()
@@ -382,6 +384,7 @@ def test_jacfwd_equals_grad_and_no_nan_at_symmetric_designs():
         assert np.isfinite(float(grad(jnp.asarray(theta))))
 
 
+@pytest.mark.slow  # 2-5 s cold each: the default run keeps one case per check (5-minute budget)
 def test_jit_vmap_over_angles_equals_a_loop():
     batch = np.random.default_rng(7).uniform(-90, 90, (8,) + PENT_ANGLES.shape)
     vm = jax.jit(jax.vmap(pentagon_compliance, in_axes=(0, None, None, None)))

@@ -297,6 +297,7 @@ def test_tip_torque_with_restrained_warping(theory):
 # --- 3. coupled sections --------------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # 2-5 s cold each: the default run keeps one case per check (5-minute budget)
 @pytest.mark.parametrize("theory", THEORY_PARAMS)
 def test_cus_extension_twist_matches_the_exact_solution(theory):
     """CUS [60]6 box (extension–twist a17), extension–twist model, tip F_z and M_z: the 2×2 (E, T) problem with
@@ -316,6 +317,7 @@ def test_cus_extension_twist_matches_the_exact_solution(theory):
     assert ex_long["w0"][0] == pytest.approx(1e3 * L * S[0, 1] * 10.0, rel=2e-3)
 
 
+@pytest.mark.slow  # 2-5 s cold each: the default run keeps one case per check (5-minute budget)
 @pytest.mark.parametrize("theory", THEORY_PARAMS)
 def test_coupled_box_full_model_matches_the_exact_solution(theory):
     """A box with [θ_i]6 walls (60, 60, −60, −60)° — CAS flanges (flap bending–twist a37), chord bending–twist a27,
@@ -349,6 +351,7 @@ def _twist_functions(theory: str):
     return jax.jit(jax.value_and_grad(f))
 
 
+@pytest.mark.slow  # 2-5 s cold each: the default run keeps one case per check (5-minute budget)
 @pytest.mark.parametrize("theory", THEORY_PARAMS)
 def test_tip_twist_gradient_matches_finite_differences(theory):
     """d φ(L)/d θ_i over the four walls' ply angles (deg) of a coupled box, jax.grad vs central differences
@@ -364,6 +367,7 @@ def test_tip_twist_gradient_matches_finite_differences(theory):
     np.testing.assert_allclose(grad, fd, rtol=1e-6)
 
 
+@pytest.mark.slow  # 2-5 s cold each: the default run keeps one case per check (5-minute budget)
 def test_span_is_differentiable_and_the_traced_basis_matches():
     """static_span at traced stations (Legendre recurrence) equals the numpy basis; d/dz of the span fields is
     consistent with finite differences; the tip station reproduces the tip values."""
@@ -454,6 +458,7 @@ def test_cli_json_negative_loads_and_nulls(capsys):
     assert d["tip"]["v0"] == pytest.approx(float(r.tip[1]), rel=1e-12)
 
 
+@pytest.mark.slow  # 2-5 s cold each: the default run keeps one case per check (5-minute budget)
 def test_cli_default_model_is_full_for_a_torque_and_writes_files(capsys, tmp_path):
     import json
 
