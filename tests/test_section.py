@@ -133,8 +133,10 @@ def test_cus_box_couplings_a25_minus_a34():
 # --- random sections: symmetry and definiteness ---------------------------------------------------------
 
 
-def test_random_sections_symmetric_positive_definite():
-    for pts, lam, cus in random_sections(0, 8):
+@pytest.mark.parametrize("part", [0, pytest.param(1, marks=pytest.mark.slow)])
+def test_random_sections_symmetric_positive_definite(part):
+    """Eight random sections, four in the default run (one compilation each) and four in CI's slow phase."""
+    for pts, lam, cus in list(random_sections(0, 8))[4 * part : 4 * part + 4]:
         jaxbeam.structure.section.check_section(pts, lam)
         s = section_jit(pts, lam)
         for name, m in (("a", np.asarray(s.a)), ("mu", np.asarray(s.mu))):

@@ -109,7 +109,7 @@ UNCOUPLED = {
 
 
 @pytest.mark.parametrize("lay_up", list(UNCOUPLED))
-@pytest.mark.parametrize("shape", list(POLYGONS))
+@pytest.mark.parametrize("shape", [s if s != "pentagon" else pytest.param(s, marks=pytest.mark.slow) for s in POLYGONS])
 def test_equals_librescu_song_without_extension_shear_coupling(shape, lay_up):
     # No extension–shear coupling in any wall: the Bredt shear flow is then exactly Librescu–Song's ψ-weighted
     # membrane shear strain (ψ_i = 2Ω / (G_i ∮ds/G)), c = 0 and K̂ = K, so both theories give the same classical
@@ -337,6 +337,7 @@ def test_every_coupling_of_the_pentagon_is_present():
     assert np.min(np.abs(S) / scale) > 1e-3
 
 
+@pytest.mark.slow  # ~2.7 s cold; the default run checks the static tip twist's pipeline instead
 def test_forward_mode_derivatives_match_central_differences():
     # jvp of a scalar of the classical compliance along a random direction in the ply angles, the ply thicknesses,
     # the polygon's vertices and the host's E1, each against a central difference

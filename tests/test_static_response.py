@@ -206,6 +206,7 @@ def assert_matches_exact(s, kind, theory, model, load, L, rtol=1e-8, span_rtol=1
 # --- 1. isotropic Timoshenko cantilever ----------------------------------------------------------------
 
 
+@pytest.mark.slow  # ~3.4 s cold; the default run has test_structure's uncoupled shearable cantilever
 @pytest.mark.parametrize("theory", THEORY_PARAMS)
 def test_isotropic_box_is_a_timoshenko_cantilever(theory):
     """v(L) = P L³/(3 EI) + P L/(k GA) with EI = a33 and kGA = a55 of the section's own theory (the shearable model
