@@ -200,6 +200,7 @@ def check_fuzz(n: int, seed: int, solver: str, bases=("diamond-wing", "box-beam"
         assert 0 < (st == UNSTABLE).sum() and 0 < (st == OK).sum()
 
 
+@pytest.mark.slow  # ~17 s cold; CI's slow phase also fuzzes 2048 designs per solver (5-minute default budget)
 def test_fuzz_user_path():
     """The default run: 192 diamond wings on the user path's reduced solver, directional derivatives."""
     check_fuzz(192, seed=2026, solver="reduced", bases=("diamond-wing",), gradient="jvp")

@@ -230,6 +230,7 @@ def test_isotropic_box_is_a_timoshenko_cantilever(theory):
     assert r.tip_dict(absent=None)["w0"] is None
 
 
+@pytest.mark.slow  # ~1.9 s cold; test_shear_flow checks the closed-form a44, a55 by default
 def test_isotropic_box_shear_stiffness_of_the_shear_flow_theory_is_the_thin_walled_one():
     """Independent check of the a55 the Timoshenko test uses: for the isotropic box under a flapwise shear force Q the
     thin-walled shear flow is q = (Q/I) ∫ y t ds (zero at the flanges' middles by symmetry), and the energy
@@ -409,6 +410,7 @@ def test_tip_twist_and_span_reject_what_the_model_lacks():
         r.span(n_points=1)
 
 
+@pytest.mark.slow  # ~2.2 s cold (5-minute default budget)
 def test_default_static_model():
     """The CLI's default model: kept for an uncoupled section under bending loads, ``full`` under F_z or M_z, or for a
     section whose twist couples with bending or extension, or when the model lacks a loaded component."""

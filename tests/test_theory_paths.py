@@ -63,6 +63,7 @@ def test_design_theory_reaches_the_structure_and_modes():
     assert np.max(np.abs(f_sf / f_ls - 1)) > 1e-2  # the theories differ for this off-axis box
 
 
+@pytest.mark.slow  # ~2.4 s cold: a shear-flow section compile (5-minute default budget)
 def test_models_without_shear_take_the_classical_stiffness():
     """unshearable / extension-twist under shear-flow see C5 (shear forces zero), not the fixed-shear block."""
     d = _box(45.0)
