@@ -100,6 +100,23 @@ def test_select_modes_is_order_independent():
     np.testing.assert_array_equal(np.asarray(a), [-2 + 1j, -1 + 5j, 3, -7])
     assert list(np.asarray(osc)) == [True, True, False, False]
     np.testing.assert_allclose(np.asarray(cl.damping_factor(a)), [2 / np.sqrt(5), 1 / np.sqrt(26), -1, 1])
+
+
+def test_overdamped_poles_are_real_and_reported_below_the_modes():
+    # the diamond's fundamental pair under LQR alpha = 0, beta = 10: a repeated overdamped pair whose real poles
+    # LAPACK returns with ~1e-13 imaginary noise of either sign. Noise must not make one of them "mode 1".
+    lam = jnp.array([-80.35 + 2e-13j, -80.35 - 2e-13j, -383.6 + 0j, -383.6 + 1e-12j, -613 + 647j, -613 - 647j])
+    for perm in (slice(None), slice(None, None, -1)):
+        sel, osc = cl.select_modes(lam[perm], 5)
+        np.testing.assert_array_equal(np.asarray(sel), [-613 + 647j, -80.35, -80.35, -383.6, -383.6])
+        assert list(np.asarray(osc)) == [True, False, False, False, False]
+        np.testing.assert_array_equal(np.asarray(cl.damping_factor(sel))[1:], 1.0)
+        # ... and the report names the four real poles that the oscillatory numbering skips
+        np.testing.assert_array_equal(cl.real_poles_below(lam[perm], sel), [-80.35, -80.35, -383.6, -383.6])
+    assert cl.real_poles_below(lam, jnp.array([-1.0 + 0j])).size == 0  # no oscillatory mode selected
+    # a pole just off the axis by more than the tolerance stays oscillatory
+    sel, osc = cl.select_modes(jnp.array([-1.0 + 1e-5j, -1.0 - 1e-5j]), 1)
+    assert bool(osc[0]) and float(jnp.imag(sel[0])) == 1e-5
     assert float(cl.damping_factor(jnp.array(0j))) == 0.0
     # a heavily damped high mode (small Im λ, large |λ|) ranks by its natural frequency |λ|, not by Im λ
     lam = jnp.array([-70 + 1j, -70 - 1j, -1 + 5j, -1 - 5j, -1 + 9j, -1 - 9j])

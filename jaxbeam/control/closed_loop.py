@@ -27,8 +27,9 @@ double frequencies), so the cluster-safe derivative rule of :func:`~jaxbeam.lina
 exact derivatives.
 
 JAX cannot differentiate ``jnp.linalg.eig``; ``jnp.linalg.eigvals`` is differentiable (docs/theory.md §8) and
-returns LAPACK order, so modes are selected by a key: oscillatory eigenvalues (im > 0) sorted by their
-natural frequency |λ|, then any real (overdamped or divergent) eigenvalues by |λ|. (Not by the damped
+returns LAPACK order, so modes are selected by a key: oscillatory eigenvalues (ω_d > 0 beyond round-off,
+:data:`REAL_TOLERANCE`) sorted by their natural frequency |λ|, then any real (overdamped, creeping or divergent)
+eigenvalues by |λ|; reports list the real poles that lie below the selected modes (:func:`real_poles_below`). (Not by the damped
 frequency Im λ: a high mode driven close to critical damping by the tip damper, e.g. λ ≈ −7e4 + 1.2e3 i on
 a short stiff diamond, has a small Im λ and would be ranked among the fundamental modes.) A single eigenvalue of a
 degenerate pair is not differentiable: use symmetric functions of the pair (sum) in objectives there.
@@ -40,6 +41,7 @@ overlap (Hungarian assignment), since sorting by |λ| or ω_d mislabels crossing
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from functools import partial
 
 import jax
@@ -115,6 +117,37 @@ def check_gains(g: Gains) -> None:
 AdaptiveSystem = Structure
 
 
+class SensorSignWarning(UserWarning):
+    """A channel's sensor–actuator coefficient C (eq 4.33) is negative: its feedback has the opposite effect
+    to the one the gain's sign asks for (velocity feedback adds *negative* damping, K_p > 0 softens)."""
+
+
+def negative_coupling(c, present=None) -> list[str]:
+    """Messages, one per channel whose C = (C11, C22) (N m/rad) is negative (numpy; [] when traced or none).
+
+    With the sensor of eq 4.23 as printed (span strain only) C changes sign where the host laminate's
+    hoop-coupling factor 1 − A12/A11 does: for the diamond wing's default layout at θ ≈ 50–78°
+    (docs/theory.md §5.4). The reciprocal sensor (``[piezo] sensor_hoop = true``) keeps C ≥ 0 there.
+    """
+    c = concrete(c)
+    if c is None:
+        return []
+    c = np.asarray(c, np.float64)
+    live = np.ones(c.shape, bool) if present is None else np.asarray(concrete(present)) > 0
+    return [
+        f"C{i + 1}{i + 1} = {c[i]:.4g} N m/rad < 0 ({CHANNELS[i]} channel): its feedback acts against its gain's "
+        "sign (velocity feedback removes damping) - eq 4.23's span-strain sensor; [piezo] sensor_hoop = true "
+        "keeps C >= 0"
+        for i in range(c.shape[-1]) if live[i] and c[i] < 0
+    ]
+
+
+def warn_negative_coupling(c, present=None, where: str = "") -> None:
+    """A :class:`SensorSignWarning` per channel with C < 0 (:func:`negative_coupling`)."""
+    for msg in negative_coupling(c, present):
+        warnings.warn(f"{where}: {msg}" if where else msg, SensorSignWarning, stacklevel=3)
+
+
 def adaptive_system(
     beam: Beam, layout: PiezoLayout, *, n_terms: int = DEFAULT_N_TERMS, model: str = "shearable", n_gauss: int = 2,
     theory: str = DEFAULT_THEORY,
@@ -173,31 +206,65 @@ def physical_state_matrix(sys: AdaptiveSystem, g: Gains) -> jax.Array:
     return jnp.block([[jnp.zeros((N, N)), jnp.eye(N)], [-Minv @ Kh, -Minv @ Dm]])
 
 
+#: an eigenvalue with |Im λ| ≤ REAL_TOLERANCE·|λ| is real (an overdamped or divergent pole): LAPACK leaves an
+#: imaginary part of order √ε·|λ| on poles at or near critical damping (a defective double root) and ~ε·|λ| on
+#: the repeated real poles of the diamond's overdamped pair. A mode with ω_d/|λ| = √(1 − ξ²) below 1e-7 has
+#: ξ > 1 − 5e-15: critically damped to round-off.
+REAL_TOLERANCE = 1e-7
+
+
+def real_mask(lam: jax.Array) -> jax.Array:
+    """True where λ is real to :data:`REAL_TOLERANCE` (relative to |λ|); a NaN λ is not real."""
+    return jnp.abs(jnp.imag(lam)) <= REAL_TOLERANCE * _safe_abs(lam)
+
+
+def as_real_where_real(lam: jax.Array) -> jax.Array:
+    """``lam`` with the round-off imaginary part of its real poles (:func:`real_mask`) set to exactly 0."""
+    return jnp.where(real_mask(lam), jnp.real(lam) + 0j, lam)
+
+
 def select_indices(lam: jax.Array, n_modes: int, cutoff=None) -> jax.Array:
     """Positions of the first ``n_modes`` modes of an eigenvalue set (any order): oscillatory eigenvalues
-    (im > 0) by ascending natural frequency |λ|, then real ones by ascending |λ|, conjugates last.
+    (ω_d > 0, :func:`real_mask` false) by ascending natural frequency |λ|, then real ones (overdamped,
+    creeping or divergent poles) by ascending |λ|, conjugates last. Mode k is thus the k-th *oscillatory* mode;
+    real poles below it are not silently dropped: :func:`real_poles_below` lists them and every report
+    prints them (docs/theory.md §5.3: why a real pole cannot be assigned to one structural mode).
 
     ``cutoff`` (rad/s, optional): eigenvalues with |λ| ≥ cutoff rank after all others (a reduced model
     resolves only the closed-loop modes below its truncation frequency; see :mod:`jaxbeam.control.reduced`).
     """
-    im = jnp.imag(lam)
-    osc = im > 0
-    real = im == 0
-    group = jnp.where(osc, 0, jnp.where(real, 1, 2))  # conjugates (im < 0) last
+    real = real_mask(lam)
+    osc = (jnp.imag(lam) > 0) & ~real
+    group = jnp.where(osc, 0, jnp.where(real, 1, 2))  # conjugates (ω_d < 0) last
     if cutoff is not None:
         group = jnp.where(jnp.abs(lam) < cutoff, group, 3)
     secondary = jnp.where(group < 2, jnp.abs(lam), 0.0)
     return jnp.lexsort((secondary, group))[:n_modes]
 
 
+def real_poles_below(all_eigenvalues, eigenvalues) -> np.ndarray:
+    """The real poles (1/s, ascending |λ|; :func:`real_mask`) of ``all_eigenvalues`` whose |λ| lies below the
+    highest selected oscillatory mode of ``eigenvalues`` (a :class:`ClosedLoop`'s or :class:`LQRResult`'s):
+    overdamped, creeping (λ → 0 as K_v → ∞) or divergent branches that the oscillatory mode numbering skips.
+    Numpy, for reports; an empty array when there are none or no selected mode oscillates."""
+    lam_all, sel = np.asarray(all_eigenvalues), np.asarray(eigenvalues)
+    osc = sel[np.abs(sel.imag) > REAL_TOLERANCE * np.abs(sel)]
+    if osc.size == 0 or not np.all(np.isfinite(osc)):
+        return np.zeros(0)
+    real = lam_all[np.isfinite(lam_all) & (np.abs(lam_all.imag) <= REAL_TOLERANCE * np.abs(lam_all))].real
+    real = real[np.abs(real) < np.max(np.abs(osc))]
+    return real[np.argsort(np.abs(real))]
+
+
 def select_modes(lam: jax.Array, n_modes: int, cutoff=None) -> tuple[jax.Array, jax.Array]:
     """The first ``n_modes`` modes of an eigenvalue set in :func:`select_indices` order. Returns
-    (λ (n_modes,), oscillatory mask).
+    (λ (n_modes,), oscillatory mask); real poles come back with Im λ = 0 exactly.
 
     Selection is by a key, never by LAPACK position; gradients flow through the gathered values.
     """
     idx = select_indices(lam, n_modes, cutoff)
-    return lam[idx], jnp.imag(lam)[idx] > 0
+    sel = as_real_where_real(lam[idx])
+    return sel, jnp.imag(sel) > 0
 
 
 def _safe_abs(lam):
@@ -365,6 +432,8 @@ def closed_loop(
             present = concrete(beam.coefficients.present)  # None when traced
             if present is not None and not np.any(present):
                 raise ValueError("the structure has no piezo layers: assemble it from a design with [piezo]")
+        if check:
+            warn_negative_coupling(beam.c, beam.coefficients.present)
         if solver == "full":
             return _closed_loop_of_structure(beam, g, n_modes)
         from jaxbeam.control.reduced import DEFAULT_N_MODES, DEFAULT_N_STATIC, _check_sizes, _reduced_of_structure
@@ -387,7 +456,10 @@ def closed_loop(
         check_design(beam, layout, n_terms, model)
         check_gains(g)
     check_theory(theory)
-    return _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss, theory)
+    result = _closed_loop(beam, layout, g, n_terms, model, n_modes, n_gauss, theory)
+    if check:
+        warn_negative_coupling(result.c, np.isin(np.asarray(CHANNELS), layout.channels))
+    return result
 
 
 def mode_labels(sys: AdaptiveSystem, g: Gains, n_modes: int, model: str = "shearable") -> list[str]:
@@ -569,6 +641,7 @@ def gain_sweep(
         raise ValueError(f"sweep values must be strictly monotonic, got {vals.tolist()}")
     base = gains() if base is None else base
     check_gains(base)
+    warn_negative_coupling(sys.c, sys.coefficients.present, where=f"{which} sweep")
     As = np.asarray(_sweep_matrices(sys, base, jnp.asarray(vals), which))
     lam, sorted_w, w_all = track_modes(As, n_track)  # w_all: every gain's eigenvalues, for its stability
     finite = np.all(np.isfinite(w_all), axis=1)
@@ -585,6 +658,7 @@ def gain_sweep(
 __all__ = [
     "Gains", "gains", "check_gains", "AdaptiveSystem", "adaptive_system", "check_design",
     "balanced_state_matrix", "modal_state_matrix", "physical_state_matrix", "select_indices", "select_modes", "damping_factor", "ClosedLoop",
+    "REAL_TOLERANCE", "real_mask", "real_poles_below", "SensorSignWarning", "negative_coupling", "warn_negative_coupling",
     "closed_loop", "closed_loop_of_system", "mode_labels", "clamped_tip_rotation_frequencies", "tip_flexibility",
     "divergence_gain", "SweepResult", "gain_sweep", "track_modes", "within_domain",
 ]
