@@ -130,3 +130,36 @@ def test_bad_input_raises():
         cl.check_design(b, pz.piezo_layout([pz.piezo_layer("flap", 1e-3, position=9)]))
     with pytest.raises(ValueError, match="no default piezo layout"):
         pz.default_layout("wing")
+
+
+@pytest.mark.slow
+def test_both_channel_layer_equals_a_single_channel_layer_of_the_same_ply():
+    # one ply serving both channels: each channel's coefficients are exactly those of a one-channel layer of the
+    # same thickness and position (superposition of the two electrode patterns on one ply)
+    b = jb.diamond_wing(30.0)
+    both = pz.channel_coefficients(b, pz.piezo_layout([pz.piezo_layer("both", 1e-3)]))
+    for k, ch in enumerate(pz.CHANNELS):
+        one = pz.channel_coefficients(b, pz.piezo_layout([pz.piezo_layer(ch, 1e-3)]))
+        for f in ("c", "moment", "sensor"):
+            np.testing.assert_allclose(np.asarray(getattr(both, f))[k], np.asarray(getattr(one, f))[k], rtol=1e-13)
+    # the same PZT as two stacked 0.5 mm layers gives about half of each C (the thesis's 0.05 s peak needs the ply)
+    stacked = pz.channel_coefficients(b, pz.default_layout("diamond-wing"))
+    assert 1.9 < float(both.c[0] / stacked.c[0]) < 2.1
+    assert pz.piezo_layout([pz.piezo_layer("both", 1e-3)]).channels == pz.CHANNELS
+
+
+def test_both_channel_layer_needs_one_sign_per_wall():
+    box = jb.box_beam_table_3_1(0.0)  # every flange straddles x = 0, every web y = 0
+    with pytest.raises(ValueError, match="wall\\(s\\) .* cross"):
+        pz.channel_coefficients(box, pz.piezo_layout([pz.piezo_layer("both", 0.1e-3)]))
+    with pytest.raises(ValueError, match="more than one layer"):
+        pz.piezo_layout([pz.piezo_layer("both", 1e-3), pz.piezo_layer("flap", 1e-3)])
+
+
+def test_both_channel_table_parses_and_rejects_a_mix():
+    from jaxbeam.design.control_tables import parse_piezo
+
+    lay = parse_piezo({"both": {"thickness": 1e-3}}, {})
+    assert lay.channels == pz.CHANNELS and lay.layers[0].channel == "both"
+    with pytest.raises(ValueError, match=r"\[piezo.both\] serves both channels"):
+        parse_piezo({"both": {"thickness": 1e-3}, "chord": {"thickness": 1e-3}}, {})

@@ -5,7 +5,9 @@
     [piezo]
     sensor_hoop = false        # optional: hoop strain in the sensor charge (default: eq 4.23 as printed)
 
-    [piezo.flap]               # channel "flap" (electrodes sign(y), tip rotation θx) and/or [piezo.chord]
+    [piezo.flap]               # channel "flap" (electrodes sign(y), tip rotation θx) and/or [piezo.chord];
+                               # or [piezo.both]: one ply whose per-wall electrodes serve both channels
+                               # (every covered wall must have one sign of x and of y, e.g. the diamond)
     material = "PZT-4"         # built-in "PZT-4", "PZT-5H", or a name defined under [piezo.materials]
     thickness = 0.5e-3         # layer thickness, m (> 0, at most the host wall thickness)
     position = "outer"         # "outer", "inner" or a host ply index (0 = before the first, inner ply)
@@ -43,6 +45,7 @@ from jaxbeam.io.toml import check_keys, number
 from jaxbeam.structure.discretisation import DEFAULT_N_TERMS, parse_n_terms
 from jaxbeam.structure.materials import Orthotropic
 from jaxbeam.structure.piezo import (
+    BOTH,
     CHANNELS,
     PIEZO_MATERIALS,
     PiezoLayout,
@@ -53,7 +56,7 @@ from jaxbeam.structure.piezo import (
     piezo_material_reduced,
 )
 
-_PIEZO_KEYS = {"sensor_hoop", "materials", *CHANNELS}
+_PIEZO_KEYS = {"sensor_hoop", "materials", *CHANNELS, BOTH}
 _LAYER_KEYS = {"material", "thickness", "position", "walls"}
 _FULL_KEYS = {"c11", "c12", "c13", "c33", "c44", "e31", "e33", "eps33S", "rho"}
 _REDUCED_KEYS = {"elastic", "e31_bar", "eps33_bar"}
@@ -89,9 +92,11 @@ def parse_piezo(table: dict, materials: dict[str, Orthotropic]) -> PiezoLayout:
     constants). The layout is checked against a beam later (:func:`jaxbeam.control.closed_loop.check_design`).
     """
     check_keys("piezo", table, (), tuple(sorted(_PIEZO_KEYS)))
-    channels = [c for c in CHANNELS if c in table]
+    channels = [c for c in (*CHANNELS, BOTH) if c in table]
     if not channels:
-        raise ValueError(f"missing key(s): [piezo] needs at least one channel table of {list(CHANNELS)}")
+        raise ValueError(f"missing key(s): [piezo] needs at least one channel table of {[*CHANNELS, BOTH]}")
+    if BOTH in table and any(c in table for c in CHANNELS):
+        raise ValueError(f"[piezo.{BOTH}] serves both channels: it cannot be combined with [piezo.flap] or [piezo.chord]")
     pm = _piezo_materials(table.get("materials", {}), materials)
     layers = []
     for ch in channels:

@@ -75,7 +75,7 @@ _PATTERNS = [  # (regex, kind, unit): kinds are the quantity a name sets
     (r"length", "length", "m"),
     (r"E1|E2|E3|G12|G13|G23|nu12|nu13|nu23|rho", "material", None),
     (r"piezo_thickness", "piezo_thickness", "m"),
-    (r"(?P<ch>flap|chord)_thickness", "piezo_thickness", "m"),
+    (r"(?P<ch>flap|chord|both)_thickness", "piezo_thickness", "m"),
     (r"(?P<g>kp|kv)", "gain", None),
     (r"(?P<g>kp|kv)_(?P<ch>flap|chord)", "gain", None),
 ]
@@ -329,7 +329,7 @@ def check_names(design, names) -> None:
     for g in ("kp", "kv"):
         if g in names and any(n.startswith(g + "_") for n in names):
             raise ValueError(f"give {g} (both channels) or {g}_flap/{g}_chord, not both")
-    if "piezo_thickness" in names and any(n.endswith("_thickness") and n.split("_")[0] in _CHANNELS for n in names):
+    if "piezo_thickness" in names and any(n.endswith("_thickness") and n.split("_")[0] in (*_CHANNELS, "both") for n in names):
         raise ValueError("give piezo_thickness (every layer) or flap_thickness/chord_thickness, not both")
 
 
@@ -489,7 +489,7 @@ def design_table(design, values: Mapping[str, float], analysis=None, solver=None
     if design.piezo is not None:
         for p in parsed:
             if p.kind == "piezo_thickness":
-                for ch in _CHANNELS:
+                for ch in (*_CHANNELS, "both"):
                     if ch in raw["piezo"] and p.channel in (None, ch):
                         raw["piezo"][ch]["thickness"] = float(values[p.name])
         gains_given = [p for p in parsed if p.kind == "gain"]

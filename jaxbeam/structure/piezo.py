@@ -84,6 +84,8 @@ from jaxbeam.structure.section import (
 
 #: channel names, in the order of every per-channel array (gains, C11/C22, columns of F)
 CHANNELS = ("flap", "chord")
+#: the channel of a layer whose per-wall electrodes serve both channels (:class:`PiezoLayer`)
+BOTH = "both"
 #: the total piezo thickness on a wall may not exceed this multiple of the host wall's thickness
 MAX_PIEZO_TO_HOST_THICKNESS = 1.0
 
@@ -192,7 +194,13 @@ class PiezoLayer:
     Attributes:
         material: :class:`PiezoMaterial`.
         thickness: layer thickness h_p = n₊ − n₋, m (array leaf: differentiable).
-        channel: ``"flap"`` (σ = sign(y), tip rotation θx) or ``"chord"`` (σ = sign(x), θy). Static.
+        channel: ``"flap"`` (σ = sign(y), tip rotation θx), ``"chord"`` (σ = sign(x), θy) or ``"both"``: one
+            ply whose electrode on each covered wall serves both channels (the wall's field is the
+            superposition σ_x V_flap + σ_y V_chord, and its charge is read by both), so each channel's C is
+            that of the whole ply — for the same PZT thickness twice the C of two stacked layers of half the
+            thickness (docs/theory.md §5.4). Every covered wall must then have one sign of x and one of y
+            about the pole (the diamond's walls do; a box flange straddling x = 0 would need split electrodes).
+            Static.
         position: where the ply goes in each covered wall's stack: ``"outer"`` (after every host ply and
             every earlier outer layer), ``"inner"`` (before every host ply and earlier inner layer), or an
             integer k (inserted before host ply k, 0 … n_plies). Static.
@@ -228,8 +236,9 @@ class PiezoLayout:
         check_layout(self)
 
     def layer(self, channel: str) -> PiezoLayer | None:
+        """The layer serving ``channel`` (its own, or a ``"both"`` layer), or None."""
         for lay in self.layers:
-            if lay.channel == channel:
+            if lay.channel in (channel, BOTH):
                 return lay
         return None
 
@@ -271,8 +280,8 @@ def piezo_layout(layers: Sequence[PiezoLayer], *, sensor_hoop: bool = False) -> 
 def check_layer(lay: PiezoLayer, n_walls: int | None = None, n_host_plies: int | None = None) -> None:
     """Raise ``ValueError`` for an unknown channel or position, a non-positive thickness, a bad wall
     index or inadmissible constants (tracers are skipped)."""
-    if lay.channel not in CHANNELS:
-        raise ValueError(f"unknown piezo channel {lay.channel!r}; choose one of {list(CHANNELS)}")
+    if lay.channel not in (*CHANNELS, BOTH):
+        raise ValueError(f"unknown piezo channel {lay.channel!r}; choose one of {[*CHANNELS, BOTH]}")
     pos = lay.position
     if isinstance(pos, bool) or not (pos in ("outer", "inner") or isinstance(pos, (int, np.integer))):
         raise ValueError(f"piezo layer position={pos!r} must be 'outer', 'inner' or a ply index")
@@ -315,9 +324,11 @@ def check_layout(layout: PiezoLayout, beam: Beam | None = None) -> None:
     n_host = None if host is None else min(w.n_plies for w in host)
     for lay in layout.layers:
         check_layer(lay, n_walls, n_host)
-        if lay.channel in seen:
-            raise ValueError(f"piezo channel {lay.channel!r} has more than one layer; give one per channel")
-        seen.add(lay.channel)
+        serves = CHANNELS if lay.channel == BOTH else (lay.channel,)
+        if seen.intersection(serves):
+            raise ValueError(f"piezo channel(s) {sorted(seen.intersection(serves))} have more than one layer; give "
+                             f"one per channel (a {BOTH!r} layer serves both)")
+        seen.update(serves)
     if beam is None:
         return
     P = concrete(beam.points)
@@ -376,7 +387,8 @@ def _stack_wall(host: Laminate, layers: Sequence[PiezoLayer]) -> tuple[Laminate,
             angles.append(xp.zeros(()))
             thick.append(xp.asarray(item.thickness, np.float64))
             mats.append(item.material.elastic)
-            index[item.channel] = i
+            for ch in (CHANNELS if item.channel == BOTH else (item.channel,)):
+                index[ch] = i
     stack = lambda vs: jnp.asarray(xp.stack([xp.asarray(x, np.float64) for x in vs]))  # noqa: E731
     lam = Laminate(angles=stack(angles), thicknesses=stack(thick), material=jax.tree.map(lambda *v: stack(v), *mats))
     return lam, index
@@ -476,6 +488,8 @@ def channel_coefficients(
         # the sign coordinate (y for flap, x for chord) and the wall-direction cosine paired with it
         k_sign, tan = (1, cx[wi]) if ch == "flap" else (0, cy[wi])
         c0, c1, ew = P0[wi, k_sign], P1[wi, k_sign], ell[wi]
+        if lay.channel == BOTH:
+            _check_one_sign(c0, c1, ws, "y" if ch == "flap" else "x")
         # eq 4.1 (flap): y(1 − A12/A11) + dx/ds B12/A11 − dx/ds n_m ; eq 4.2 (chord) with x, dy/ds.
         # The chord moment about y is M_y = ∮ (x N_zz + dy/ds L_zz) ds, so its n-terms enter with +.
         sgn = -1.0 if ch == "flap" else 1.0
@@ -493,6 +507,21 @@ def channel_coefficients(
         c.append(CM * CS / h_a), cm.append(CM), cs.append(CS), ha.append(h_a), present.append(1.0)
     st = lambda v: jnp.stack([jnp.asarray(x, jnp.float64) for x in v])  # noqa: E731
     return ChannelCoefficients(c=st(c), moment=st(cm), sensor=st(cs), thickness=st(ha), present=st(present))
+
+
+def _check_one_sign(c0, c1, walls, axis: str) -> None:
+    """``ValueError`` when a wall of a ``"both"`` layer changes the sign of ``axis`` about the pole (concrete
+    values only: one electrode per wall cannot give both signs; end points on the axis are allowed)."""
+    a, b = concrete(c0), concrete(c1)
+    if a is None or b is None:
+        return
+    a, b = np.asarray(a), np.asarray(b)
+    size = max(np.max(np.abs(a)), np.max(np.abs(b)), 1e-300)
+    crosses = (a * b < 0) & (np.minimum(np.abs(a), np.abs(b)) > 1e-9 * size)
+    if np.any(crosses):
+        bad = [walls[i] for i in np.flatnonzero(crosses)]
+        raise ValueError(f"a {BOTH!r} piezo layer needs one sign of {axis} on every covered wall, but wall(s) {bad} "
+                         f"cross {axis} = 0: use separate flap and chord layers (split electrodes) there")
 
 
 def tip_rotation_vectors(model: str, n_terms: int, length) -> jax.Array:
@@ -558,7 +587,7 @@ def default_layout(example: str, *, material: PiezoMaterial | str = "PZT-4", thi
 
 __all__ = [
     "DEFAULT_LAYOUTS", "default_layout",
-    "CHANNELS", "PiezoMaterial", "piezo_material", "piezo_material_reduced", "PZT4", "PZT5H",
+    "CHANNELS", "BOTH", "PiezoMaterial", "piezo_material", "piezo_material_reduced", "PZT4", "PZT5H",
     "PIEZO_MATERIALS", "get_piezo_material", "PiezoLayer", "PiezoLayout", "piezo_layer", "piezo_layout",
     "check_layer", "check_layout", "adaptive_walls", "adaptive_beam", "ChannelCoefficients",
     "channel_coefficients", "tip_rotation_vectors", "control_matrix",
