@@ -15,6 +15,11 @@ package (``jaxbeam/cases/data/``, copies of the project's ``shared/validation`` 
   to 4 %, the extension–twist coupling to 6 % — with the ``"librescu-song"`` section and the NABSA column
   reported only. :func:`vabs_comparison` / :func:`vabs_comparison_markdown` give the same numbers as a table
   (``python -m jaxbeam.cases.validation`` prints it).
+* The first-mode damping peak of the diamond wing under velocity feedback (thesis Fig 4.11 and its text on
+  Fig 4.13: "maximum damping ratio at around K_v = 0.05", :func:`damping_peak_rows`): the gain at the peak,
+  checked to 10 % (the thesis reads it off a plot) for one 1 mm PZT-4 ply per wall serving both channels
+  (``channel="both"``), and reported for the default layout of two stacked 0.5 mm layers, whose C11 is half
+  as large, so its peak sits at twice the gain (docs/theory.md §5.4).
 """
 
 from __future__ import annotations
@@ -294,9 +299,51 @@ def vabs_rows(table: list[dict] | None = None) -> list[dict]:
     return rows
 
 
+#: thesis text on Figs 4.11 and 4.13: the first-mode damping factor peaks "at around K_v = 0.05" s
+THESIS_DAMPING_PEAK_KV = 0.05
+DAMPING_PEAK_TOL = 0.10
+DAMPING_PEAK_PLY_ANGLE = 0.0
+DAMPING_PEAK_N_TERMS = 8
+
+
+def damping_peak_gain(layout, ply_angle_deg: float = DAMPING_PEAK_PLY_ANGLE, n_terms: int = DAMPING_PEAK_N_TERMS,
+                      kv_range=(1e-3, 1.0), n_gains: int = 121) -> tuple[float, float]:
+    """(K_v at the peak, s; the peak ξ₁) of the diamond wing's first tracked mode under velocity feedback:
+    a tracked log-spaced sweep (:func:`~jaxbeam.control.closed_loop.gain_sweep`), refined by a parabola through
+    the three points about the grid maximum in log K_v."""
+    from jaxbeam.cases.examples import diamond_wing
+    from jaxbeam.control.closed_loop import adaptive_system, gain_sweep
+
+    sys = adaptive_system(diamond_wing(ply_angle_deg=ply_angle_deg), layout, n_terms=n_terms)
+    kv = np.logspace(np.log10(kv_range[0]), np.log10(kv_range[1]), n_gains)
+    xi = gain_sweep(sys, "kv", kv, n_track=1).damping[:, 0]
+    i = int(np.clip(np.nanargmax(xi), 1, n_gains - 2))
+    x, y = np.log(kv[i - 1:i + 2]), xi[i - 1:i + 2]
+    a, b, c = np.polyfit(x, y, 2)
+    x_peak = -b / (2 * a)
+    return float(np.exp(x_peak)), float(np.polyval([a, b, c], x_peak))
+
+
+def damping_peak_rows() -> list[dict]:
+    """The thesis's first-mode damping peak gain (:data:`THESIS_DAMPING_PEAK_KV`) against jaxbeam's, diamond wing
+    at θ = 0°: one 1 mm PZT-4 ply per wall serving both channels (checked), the default layout (reported)."""
+    from jaxbeam.structure.piezo import default_layout, piezo_layer, piezo_layout
+
+    layouts = (
+        ("one 1 mm PZT-4 ply per wall, both channels", piezo_layout([piezo_layer("both", 1e-3)]), DAMPING_PEAK_TOL),
+        ("default layout, 0.5 mm flap + 0.5 mm chord layers", default_layout("diamond-wing"), None),
+    )
+    rows = []
+    for what, layout, tol in layouts:
+        kv, _ = damping_peak_gain(layout)
+        rows.append(_row("Fig 4.11/4.13", f"diamond wing θ = {DAMPING_PEAK_PLY_ANGLE:g}°, {what}",
+                         "K_v at the first-mode damping peak (s)", kv, THESIS_DAMPING_PEAK_KV, "thesis text", tol))
+    return rows
+
+
 def all_rows() -> list[dict]:
     """Every comparison the project can check."""
-    return clt_rows() + table_3_2_rows() + timoshenko_rows() + vabs_rows()
+    return clt_rows() + table_3_2_rows() + timoshenko_rows() + vabs_rows() + damping_peak_rows()
 
 
 if __name__ == "__main__":  # pragma: no cover - prints the docs table
