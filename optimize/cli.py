@@ -243,7 +243,10 @@ def run_sensitivity(args) -> int:
     tab = design_sensitivity(d, n_terms=disc.n_terms, n_modes=args.modes, model=disc.model,
                              variables=args.variables, solver=args.solver, theory=disc.theory)
     what = "frequencies (rad/s)" + (", damping factors and damped frequencies" if d.piezo is not None else "")
-    if args.json:
+    tab = tab.select(outputs=args.outputs)
+    if args.csv:
+        print(tab.to_csv(), end="")
+    elif args.json:
         out = tab.as_dict()
         out["provenance"] = provenance("jaxbeam sensitivity", model=disc.model, n_terms=disc.n_terms, design=d.source,
                                        theory=disc.theory,
@@ -302,7 +305,13 @@ def register(sub) -> None:
                    help="closed-loop solver of the damping outputs (default: the design's [analysis] solver, else full)")
     p.add_argument("--variables", nargs="+", metavar="NAME",
                    help="variables to differentiate by (default every independent one; see `jaxbeam variables`)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--outputs", nargs="+", metavar="NAME",
+                   help="outputs shown: families (frequencies, damping, damped_frequencies) or labels (damping_1); "
+                        "default all")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="strict JSON on stdout: values, jacobian, normalised, units")
+    fmt.add_argument("--csv", action="store_true",
+                     help="CSV on stdout: one row per variable, d ln y / d ln x and d y / d x per output")
     p.set_defaults(func=run_sensitivity)
 
 

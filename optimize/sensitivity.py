@@ -29,7 +29,7 @@ class SensitivityTable:
 
     Attributes:
         variables: design-variable names (columns); values: their values.
-        outputs: output labels (rows), e.g. ``frequencies[0]``; output_values: their values.
+        outputs: output labels (numbered from 1, as modes are), e.g. ``frequencies_1``; output_values: their values.
         jacobian: ∂y/∂x (rows outputs, columns variables), SI per variable unit.
         normalised: ∂ln y/∂ln x (0 where undefined); normalised_defined: where x ≠ 0 and y ≠ 0.
         solver: the closed-loop solver of damping outputs (``None`` without them).
@@ -49,24 +49,94 @@ class SensitivityTable:
             **({"solver": self.solver} if self.solver is not None else {}),
             "variables": dict(zip(self.variables, self.values.tolist())),
             "outputs": dict(zip(self.outputs, self.output_values.tolist())),
+            "output_units": {o: output_unit(o) for o in self.outputs},
             "jacobian": {o: dict(zip(self.variables, row.tolist())) for o, row in zip(self.outputs, self.jacobian)},
             "normalised": {o: dict(zip(self.variables, row.tolist())) for o, row in zip(self.outputs, self.normalised)},
         }
 
-    def format(self) -> str:
-        w = max(len(o) for o in self.outputs)
-        head = f"{'d ln y / d ln x':<{w}}  " + "  ".join(f"{v:>14}" for v in self.variables)
-        rows = [head]
-        for o, y, r in zip(self.outputs, self.output_values, self.normalised):
-            rows.append(f"{o:<{w}}  " + "  ".join(f"{x:14.6g}" for x in r) + f"   (y = {y:.6g})")
-        return "\n".join(rows)
+    def select(self, outputs=None, variables=None) -> SensitivityTable:
+        """The table restricted to ``outputs`` and ``variables``: exact labels (``damping_1``) or output families
+        (``damping``: every ``damping_k``); ``ValueError`` naming an unknown one."""
+        def pick(names, wanted, what, family):
+            if wanted is None:
+                return list(range(len(names)))
+            idx = []
+            for w in wanted:
+                hit = [i for i, n in enumerate(names) if n == w or (family and n.rsplit("_", 1)[0] == w)]
+                if not hit:
+                    raise ValueError(f"unknown sensitivity {what} {w!r}; known: {names}")
+                idx += [i for i in hit if i not in idx]
+            return idx
+
+        o = pick(self.outputs, outputs, "output", True)
+        v = pick(self.variables, variables, "variable", False)
+        return dataclasses.replace(
+            self, variables=[self.variables[j] for j in v], values=self.values[v],
+            outputs=[self.outputs[i] for i in o], output_values=self.output_values[o],
+            jacobian=self.jacobian[np.ix_(o, v)], normalised=self.normalised[np.ix_(o, v)],
+            normalised_defined=self.normalised_defined[np.ix_(o, v)],
+        )
+
+    def format(self, width: int = 10) -> str:
+        """The normalised sensitivities d ln y / d ln x as text: one row per design variable (its value), one
+        column per output, the outputs' values in the last row; '-' where undefined (x = 0 or y = 0)."""
+        name_w = max(len("d ln y / d ln x"), *(len(v) for v in self.variables))
+        val_w = 12
+        cols = [short_label(o) for o in self.outputs]
+        w = max(width, *(len(c) for c in cols)) if cols else width
+        head = f"{'d ln y / d ln x':<{name_w}} {'value':>{val_w}}  " + " ".join(f"{c:>{w}}" for c in cols)
+        lines = [head, "-" * len(head)]
+        for j, (v, x) in enumerate(zip(self.variables, self.values)):
+            cells = [f"{self.normalised[i, j]:>{w}.3g}" if self.normalised_defined[i, j] else f"{'-':>{w}}"
+                     for i in range(len(cols))]
+            lines.append(f"{v:<{name_w}} {x:>{val_w}.6g}  " + " ".join(cells))
+        lines.append("-" * len(head))
+        lines.append(f"{'y':<{name_w}} {'':>{val_w}}  " + " ".join(f"{y:>{w}.4g}" for y in self.output_values))
+        lines.append(f"{'unit':<{name_w}} {'':>{val_w}}  " + " ".join(f"{output_unit(o):>{w}}" for o in self.outputs))
+        return "\n".join(lines)
+
+    def to_csv(self) -> str:
+        """The table as CSV: one row per variable (``variable``, ``value``), one column per output with
+        ∂ln y/∂ln x (empty where undefined) and one with ∂y/∂x (``d_<output>``, output unit per variable unit)."""
+        import csv
+        import io
+
+        buf = io.StringIO()
+        wr = csv.writer(buf, lineterminator="\n")
+        wr.writerow(["variable", "value", *(f"dln_{o}" for o in self.outputs), *(f"d_{o}" for o in self.outputs)])
+        for j, (v, x) in enumerate(zip(self.variables, self.values)):
+            norm = [repr(float(self.normalised[i, j])) if self.normalised_defined[i, j] else ""
+                    for i in range(len(self.outputs))]
+            wr.writerow([v, repr(float(x)), *norm, *(repr(float(self.jacobian[i, j])) for i in range(len(self.outputs)))])
+        return buf.getvalue()
+
+
+#: units of the outputs a sensitivity table differentiates (SI; damping factors are dimensionless)
+OUTPUT_UNITS = {"frequencies": "rad/s", "damped_frequencies": "rad/s", "damping": "-", "mass": "kg", "tip_twist": "rad"}
+
+
+#: short column names of the text table (the JSON and CSV keep the full labels)
+SHORT_NAMES = {"frequencies": "omega", "damped_frequencies": "omega_d", "damping": "xi"}
+
+
+def short_label(label: str) -> str:
+    """``damped_frequencies_2`` → ``omega_d_2`` (text tables)."""
+    base, _, k = label.rpartition("_")
+    return f"{SHORT_NAMES[base]}_{k}" if base in SHORT_NAMES and k.isdigit() else label
+
+
+def output_unit(label: str) -> str:
+    """The unit of an output label (``frequencies_2`` → rad/s)."""
+    base = label if label in OUTPUT_UNITS else label.rsplit("_", 1)[0]
+    return OUTPUT_UNITS.get(base, "")
 
 
 def _labels(out: Mapping, keys) -> list[str]:
+    """One label per output entry, numbered from 1 as the modes are (``frequencies_1``, ``damping_2``)."""
     labels = []
     for k in keys:
         size = int(np.prod(out[k].shape))
-        labels += [f"{k}[{i}]" if size > 1 else k for i in range(size)]
+        labels += [f"{k}_{i + 1}" if size > 1 else k for i in range(size)]
     return labels
 
 

@@ -269,17 +269,18 @@ def test_sensitivity_of_damping_matches_finite_differences(capsys, wing_vg):
                       "--variables", "wall1_ply_angle", "kv_flap")
     assert rc == 0
     res = json.loads(out)
-    assert {"frequencies[0]", "damping[0]", "damped_frequencies[0]"} <= set(res["outputs"])
+    assert {"frequencies_1", "damping_1", "damped_frequencies_1"} <= set(res["outputs"])
+    assert res["output_units"]["damping_1"] == "-" and res["output_units"]["frequencies_1"] == "rad/s"
     assert set(res["variables"]) == {"wall1_ply_angle", "kv_flap"}
     assert res["solver"] == "full" and res["provenance"]["solver"] == "full"  # a single design: the reference
-    jac = res["jacobian"]["damping[0]"]["kv_flap"]
+    jac = res["jacobian"]["damping_1"]["kv_flap"]
     # the same design through the shared jitted model (the design's model, full, at FEW_TERMS): wall 1 is
     # [30]4, so its ply 2 at the design value leaves it as the sensitivity command evaluated it
     names, x0, vg = wing_vg
     assert res["variables"]["wall1_ply_angle"] == x0[names.index("wall1_ply_angle_2")]
     k = names.index("kv_flap")
     assert res["variables"]["kv_flap"] == x0[k]
-    assert res["outputs"]["damping[0]"] == pytest.approx(float(vg(jnp.asarray(x0), _DAMP)[0]), rel=1e-12)
+    assert res["outputs"]["damping_1"] == pytest.approx(float(vg(jnp.asarray(x0), _DAMP)[0]), rel=1e-12)
     fd = _central_difference(lambda x: vg(x, _DAMP)[0], x0, k, FD_REL_STEP)
     assert jac != 0
     assert abs(jac - fd) <= FD_RTOL * abs(jac), (jac, fd)

@@ -67,7 +67,7 @@ def test_sensitivity_cli_json(capsys):
     rc = main(["sensitivity", "--example", "box-beam", "--ply-angle", "30", "--n-terms", "6", "--modes", "2", "--json"])
     res = json.loads(capsys.readouterr().out)
     assert rc == 0
-    assert res["normalised"]["frequencies[0]"]["rho"] == pytest.approx(-0.5, abs=1e-9)
+    assert res["normalised"]["frequencies_1"]["rho"] == pytest.approx(-0.5, abs=1e-9)
     assert set(res["variables"]) >= {"ply_angle_1", "ply_thickness_6", "width", "depth", "length", "E1", "G12"}
 
 
@@ -153,3 +153,25 @@ def test_main_job_default_run(tmp_path):
     assert np.ptp(objs) < 1e-4
     for name in ("report.md", "convergence.png", "objective_map.png", "damping_vs_kv.png", "impulse_response.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_sensitivity_table_rows_are_variables_and_filters_work():
+    from optimize.sensitivity import SensitivityTable
+
+    J = np.array([[1.0, 2.0, 0.0], [3.0, 4.0, 5.0], [0.5, 0.0, 1.0]])
+    x, y = np.array([30.0, 0.1, 0.0]), np.array([150.0, 0.2, 140.0])
+    defined = (np.abs(y)[:, None] > 0) & (np.abs(x)[None, :] > 0)
+    tab = SensitivityTable(["ply_angle", "kv", "kp"], x, ["frequencies_1", "damping_1", "damped_frequencies_1"], y, J,
+                           np.where(defined, J * x / y[:, None], 0.0), defined)
+    text = tab.format().splitlines()
+    assert text[0].split()[-3:] == ["omega_1", "xi_1", "omega_d_1"]  # outputs are columns, numbered from 1
+    assert [line.split()[0] for line in text[2:5]] == ["ply_angle", "kv", "kp"]  # one row per variable
+    assert text[4].split()[2:] == ["-", "-", "-"]  # kp = 0: no logarithmic sensitivity
+    assert text[-1].split()[1:] == ["rad/s", "-", "rad/s"]
+    assert max(len(line) for line in text) < 80
+    sub = tab.select(outputs=["damping"], variables=["kv"])
+    assert sub.outputs == ["damping_1"] and sub.variables == ["kv"] and sub.jacobian.tolist() == [[4.0]]
+    rows = sub.to_csv().splitlines()
+    assert rows == ["variable,value,dln_damping_1,d_damping_1", f"kv,0.1,{4.0 * 0.1 / 0.2!r},4.0"]
+    with pytest.raises(ValueError, match="unknown sensitivity output 'dampin'"):
+        tab.select(outputs=["dampin"])
