@@ -19,7 +19,7 @@ package (``jaxbeam/cases/data/``, copies of the project's ``shared/validation`` 
   Fig 4.13: "maximum damping ratio at around K_v = 0.05", :func:`damping_peak_rows`): the gain at the peak,
   checked to 10 % (the thesis reads it off a plot) for one 1 mm PZT-4 ply per wall serving both channels
   (``channel="both"``), and reported for the default layout of two stacked 0.5 mm layers, whose C11 is half
-  as large, so its peak sits at twice the gain (docs/theory.md §5.4).
+  as large, so its peak sits at twice the gain (docs/theory.md §5.2).
 """
 
 from __future__ import annotations

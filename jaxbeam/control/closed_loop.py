@@ -127,7 +127,7 @@ def negative_coupling(c, present=None) -> list[str]:
 
     With the sensor of eq 4.23 as printed (span strain only) C changes sign where the host laminate's
     hoop-coupling factor 1 − A12/A11 does: for the diamond wing's default layout at θ ≈ 50–78°
-    (docs/theory.md §5.4). The reciprocal sensor (``[piezo] sensor_hoop = true``) keeps C ≥ 0 there.
+    (docs/theory.md §5.2). The reciprocal sensor (``[piezo] sensor_hoop = true``) keeps C ≥ 0 there.
     """
     c = concrete(c)
     if c is None:
@@ -228,7 +228,7 @@ def select_indices(lam: jax.Array, n_modes: int, cutoff=None) -> jax.Array:
     (ω_d > 0, :func:`real_mask` false) by ascending natural frequency |λ|, then real ones (overdamped,
     creeping or divergent poles) by ascending |λ|, conjugates last. Mode k is thus the k-th *oscillatory* mode;
     real poles below it are not silently dropped: :func:`real_poles_below` lists them and every report
-    prints them (docs/theory.md §5.3: why a real pole cannot be assigned to one structural mode).
+    prints them (docs/theory.md §5.1: why a real pole cannot be assigned to one structural mode).
 
     ``cutoff`` (rad/s, optional): eigenvalues with |λ| ≥ cutoff rank after all others (a reduced model
     resolves only the closed-loop modes below its truncation frequency; see :mod:`jaxbeam.control.reduced`).

@@ -198,7 +198,7 @@ class PiezoLayer:
             ply whose electrode on each covered wall serves both channels (the wall's field is the
             superposition σ_x V_flap + σ_y V_chord, and its charge is read by both), so each channel's C is
             that of the whole ply — for the same PZT thickness twice the C of two stacked layers of half the
-            thickness (docs/theory.md §5.4). Every covered wall must then have one sign of x and one of y
+            thickness (docs/theory.md §5.2). Every covered wall must then have one sign of x and one of y
             about the pole (the diamond's walls do; a box flange straddling x = 0 would need split electrodes).
             Static.
         position: where the ply goes in each covered wall's stack: ``"outer"`` (after every host ply and
