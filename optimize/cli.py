@@ -32,6 +32,8 @@ def run_optimize(args) -> int:
     from .report import grid_objective, physical_objective, plot_convergence, plot_objective_map, write_report
 
     t_run = time.perf_counter()
+    if args.json:  # stdout is the report's JSON alone; warnings stay on stderr
+        args.quiet = True
     check_workers("--workers", args.workers, args.force)
     path = Path(args.problem) if args.problem else default_problem_path()
     cfg = _with_overrides(load_problem(path), getattr(args, "solver", None), getattr(args, "theory", None))
@@ -100,7 +102,11 @@ def run_optimize(args) -> int:
                                  design=cfg.model.source, problem=str(path),
                                  **({"solver": cfg.model.solver} if cfg.model.piezo else {})),
     }
+    notes = _optimum_closed_loop_notes(cfg, res) if cfg.model.piezo else {}
+    extra.update(notes)
     rep = write_report(out, prob, res, grid=grid, title="jaxbeam optimize", extra=extra)
+    if args.json:
+        print(json.dumps(rep, allow_nan=False))
     num = lambda v: "nan" if v is None else f"{v:.6g}"  # noqa: E731  (report.json writes NaN as null)
     _say(args, f"optimum: {json.dumps(rep['design'])}; objective {num(rep['objective'])} ({rep['sense']}), "
                f"initial {num(rep['initial_objective'])}")
@@ -112,6 +118,31 @@ def run_optimize(args) -> int:
         print(f"jaxbeam: warning: optimize: the closed loop is UNSTABLE at the optimum (max Re λ = "
               f"{float(np.max(res.outputs['max_real_part'])):.6g} 1/s)", file=sys.stderr)
     return 0 if res.success else 1
+
+
+def _optimum_closed_loop_notes(cfg, res) -> dict:
+    """The optimum's concrete closed loop, for what the traced optimizer cannot say: a warning line per channel
+    whose C is negative (:func:`jaxbeam.control.closed_loop.negative_coupling`) and the real poles that the
+    oscillatory mode numbering skips (:func:`~jaxbeam.control.closed_loop.real_poles_below`; docs/theory.md §5.1).
+    Returns the report entries ``sensor_coefficients_N_m_per_rad`` and ``real_poles_below_modes_1_per_s``."""
+    import warnings
+
+    from jaxbeam.control.closed_loop import closed_loop, real_poles_below, warn_negative_coupling
+
+    model = cfg.model
+    beam, layout, g = model.parts({**dict(cfg.problem.space.fixed), **res.design})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # said once below, with the optimum named
+        cl = closed_loop(beam, layout, g, n_terms=model.n_terms, model=model.model, theory=model.theory,
+                         n_modes=max(model.n_frequencies, 2))
+    warn_negative_coupling(cl.c, np.isin(["flap", "chord"], layout.channels), where="optimize: at the optimum")
+    below = real_poles_below(cl.all_eigenvalues, cl.eigenvalues)
+    if below.size:
+        print(f"jaxbeam: note: optimize: {below.size} real (overdamped or creeping) pole(s) at "
+              f"{', '.join(f'{v:.4g}' for v in below)} 1/s lie below the listed oscillatory modes at the optimum; "
+              "mode numbers count oscillatory modes (docs/theory.md §5.1)", file=sys.stderr)
+    return {"sensor_coefficients_N_m_per_rad": np.asarray(cl.c).tolist(),
+            "real_poles_below_modes_1_per_s": below.tolist()}
 
 
 def write_optimum(path: Path, cfg, res) -> Path:
@@ -187,6 +218,8 @@ def run_sweep(args) -> int:
     cfg = _with_overrides(load_sweep(args.sweep, force=args.force or args.workers is not None),
                           getattr(args, "solver", None), getattr(args, "theory", None))
     workers = args.workers or cfg.workers
+    if args.json:  # stdout is sweep.json's object alone
+        args.quiet = True
     _say(args, f"sweep: {cfg.samples.shape[0]} designs over {', '.join(cfg.space.names)}; chunk {cfg.chunk}, {workers} worker(s)"
          + (f"; {_solver_text(cfg.model)}" if cfg.model.piezo else ""))
     keys = cfg.output_keys + (("mode_vectors",) if cfg.track and "mode_vectors" not in cfg.output_keys else ())
@@ -227,7 +260,10 @@ def run_sweep(args) -> int:
                       **({"solver": cfg.model.solver_choice.as_table()} if cfg.model.piezo else {}),
                       compilations_per_chunk=stats.get("compilations", {}),
                       **({"status_counts": design_status.counts(status)} if status is not None else {}))
-    (out / "sweep.json").write_text(json.dumps(meta, indent=2))
+    meta["files"] = {"csv": str(out / "sweep.csv"), "npz": str(out / "sweep.npz")}
+    (out / "sweep.json").write_text(json.dumps(meta, indent=2, allow_nan=False))
+    if args.json:
+        print(json.dumps(meta, allow_nan=False))
     _say(args, f"wrote {out / 'sweep.csv'}, {out / 'sweep.npz'} and {out / 'sweep.json'}")
     return 0
 
@@ -278,6 +314,7 @@ def register(sub) -> None:
                    help="closed-loop solver (default [model] solver, else reduced: 2m + 4p states; full: 2N states)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--json", action="store_true", help="print report.json's object on stdout (implies --quiet)")
     p.set_defaults(func=run_optimize)
 
     p = sub.add_parser("sweep", help="batched design sweep (grid or Latin hypercube) to CSV/NPZ")
@@ -291,6 +328,8 @@ def register(sub) -> None:
                    help="closed-loop solver (default [model] solver, else reduced: 2m + 4p states; full: 2N states)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--json", action="store_true", help="print sweep.json's object (provenance, status counts, files) "
+                                                     "on stdout (implies --quiet)")
     p.set_defaults(func=run_sweep)
 
     p = sub.add_parser("sensitivity", help="d ln(omega) / d ln(x) of the lowest frequencies w.r.t. every design variable")

@@ -70,7 +70,9 @@ class OptimizeResult:
         x: optimum design vector; objective: its objective; initial_objective: at the start design.
         success, message: whether the driver converged to a feasible design, and why or why not.
         iterations, evaluations: driver iterations; objective+gradient evaluations.
-        history: objective per iteration (best start for multi-start).
+        history: objective per iteration (best start for multi-start), as the driver sees it.
+        history_x: the design vector (SI / degrees) of each ``history`` entry, for plots that evaluate the
+            physical objective and feasibility per iterate (``None`` when not recorded).
         constraint_violation: max(g, 0) over constraints at the optimum.
         residuals: placement residuals at the optimum (placement problems).
         starts: for multi-start drivers, (x, objective) of every start's end point.
@@ -94,6 +96,7 @@ class OptimizeResult:
     driver: str = ""
     wall_time_s: float = 0.0
     maximize: bool = False
+    history_x: list | None = None
 
     def physical(self, value: float) -> float:
         """A driver objective value as the user reads it (a maximised quantity positive)."""
@@ -185,7 +188,8 @@ def evaluator(problem: Problem) -> Evaluator:
     return Evaluator(problem)
 
 
-def _finish(problem, x, f0, converged, message, iterations, evaluations, history, driver, t0, starts=None):
+def _finish(problem, x, f0, converged, message, iterations, evaluations, history, driver, t0, starts=None,
+            history_x=None):
     x = np.asarray(x, np.float64)
     e = evaluator(problem)(x)
     g = e.constraints
@@ -223,6 +227,7 @@ def _finish(problem, x, f0, converged, message, iterations, evaluations, history
         history=[float(h) for h in history], constraint_violation=violation, residuals=residuals,
         starts=starts, outputs=outputs, driver=driver, wall_time_s=time.perf_counter() - t0,
         maximize=bool(getattr(problem.objective, "maximize", False)),
+        history_x=None if history_x is None else [np.asarray(v, np.float64).tolist() for v in history_x],
     )
 
 
@@ -262,6 +267,7 @@ def minimize_scipy(
     f0 = ev(sp.initial).objective
     penalised = method == "L-BFGS-B"
     history: list[float] = []
+    history_x: list[np.ndarray] = []
 
     def at(t):
         return ev(lo + span * np.asarray(t, np.float64))
@@ -273,6 +279,7 @@ def minimize_scipy(
     def callback(*args):
         t = args[0] if not hasattr(args[0], "x") else args[0].x
         history.append(at(t).objective)  # scipy evaluated its iterate: a memo hit, no extra evaluation
+        history_x.append(lo + span * np.asarray(t, np.float64))
         if verbose and len(history) % 10 == 0:
             _progress(verbose, f"  {method} iteration {len(history)}: objective {history[-1]:.8g}")
 
@@ -289,7 +296,7 @@ def minimize_scipy(
     x = lo + span * np.clip(res.x, 0.0, 1.0)
     return _finish(
         problem, x, f0, res.success, f"scipy {method}: {res.message}", res.get("nit", len(history)),
-        ev.evaluations - n_before, history, f"scipy.{method}", t_start,
+        ev.evaluations - n_before, history, f"scipy.{method}", t_start, history_x=history_x,
     )
 
 
@@ -330,12 +337,14 @@ def minimize_optax(
     # strip weak types from the initial state so the first step's output state has the same avals
     # (otherwise the second step recompiles)
     state = jax.tree.map(lambda a: jnp.asarray(a, dtype=a.dtype), jax.vmap(opt.init)(u))
-    history, prev, it = [], None, 0
+    history, history_x, prev, it = [], [], None, 0
     converged = False
     for it in range(1, steps + 1):
+        u_before = u
         u, state, value = step(u, state)
         v = np.asarray(value)
         history.append(float(v.min()))
+        history_x.append(np.asarray(sp.decode(u_before[int(np.argmin(v))])))
         if verbose and (it % print_every == 0 or it == 1):
             _progress(verbose, f"  optax {optimizer} step {it}/{steps}: best penalised objective {v.min():.8g}")
         if prev is not None and np.all(np.abs(v - prev) <= ftol * (1 + np.abs(v))):
@@ -349,7 +358,8 @@ def minimize_optax(
     starts = [{"x": xs[k].tolist(), "objective": ends[k].objective, "penalised": float(objs[k]),
                "iterations": it, "evaluations": it} for k in range(n_starts)]
     msg = f"optax {optimizer}: {'converged' if converged else 'reached the step limit'} after {it} steps, best of {n_starts} starts"
-    return _finish(problem, xs[best], f0, converged, msg, it, it * n_starts, history, f"optax.{optimizer}", t_start, starts)
+    return _finish(problem, xs[best], f0, converged, msg, it, it * n_starts, history, f"optax.{optimizer}", t_start, starts,
+                   history_x=history_x)
 
 
 @lru_cache(maxsize=64)

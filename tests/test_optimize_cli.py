@@ -29,9 +29,12 @@ def test_placement_problem_file_end_to_end(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 0
 
 
-def test_sweep_file_end_to_end(tmp_path):
-    rc = main(["sweep", str(ROOT / "examples" / "ply_angle_sweep.toml"), "--out", str(tmp_path), "--quiet"])
+def test_sweep_file_end_to_end(tmp_path, capsys):
+    rc = main(["sweep", str(ROOT / "examples" / "ply_angle_sweep.toml"), "--out", str(tmp_path), "--json"])
     assert rc == 0
+    meta = json.loads(capsys.readouterr().out)  # --json: stdout is sweep.json's object alone
+    assert meta == json.loads((tmp_path / "sweep.json").read_text())
+    assert meta["status_counts"] == {"ok": 91, "unstable": 0, "invalid": 0} and meta["designs"] == 91
     z = np.load(tmp_path / "sweep.npz")
     assert z["samples"].shape == (91, 1) and z["frequencies"].shape == (91, 4)
     # the diamond's flap and chord frequencies coincide at every angle
@@ -139,10 +142,12 @@ def test_default_problem_is_valid_and_documented():
 @pytest.mark.slow
 def test_main_job_default_run(tmp_path):
     """`jaxbeam optimize` on built-in defaults: 8 starts agree, the grid check agrees, report written."""
-    res = subprocess.run([sys.executable, "-m", "jaxbeam.cli", "optimize", "--out", str(tmp_path), "--quiet"],
+    res = subprocess.run([sys.executable, "-m", "jaxbeam.cli", "optimize", "--out", str(tmp_path), "--json"],
                          capture_output=True, text=True, timeout=1200)
     assert res.returncode == 0, res.stderr[-3000:]
     rep = json.loads((tmp_path / "report.json").read_text())
+    assert json.loads(res.stdout) == rep  # --json: stdout is the report alone
+    assert min(rep["sensor_coefficients_N_m_per_rad"]) > 0 and rep["real_poles_below_modes_1_per_s"] == []
     assert rep["success"] and rep["grid_check"]["agrees"]
     assert rep["objective"] > rep["initial_objective"]
     assert rep["outputs"]["frequencies"][0] >= 175.0 * (1 - 1e-6)
