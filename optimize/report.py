@@ -1,4 +1,4 @@
-"""Reports of an optimisation run: report.json, report.md and plots (matplotlib, Agg backend).
+"""Reports of an optimisation run: report.json, report.md and plots (matplotlib Figures, no backend chosen).
 
 Plots: convergence history; the objective over the first two design variables (a brute-force grid
 evaluated with :func:`optimize.sweep.evaluate`) with the optimum marked; for damping problems the
@@ -195,42 +195,87 @@ def write_report(
     return rep
 
 
-def plot_convergence(path, result: OptimizeResult, problem: Problem):
-    import matplotlib
+def plot_convergence(path, result: OptimizeResult, problem: Problem, *, ax=None):
+    """The objective per iteration as the user reads it (:func:`optimize.plots.objective_quantity`: the
+    physical quantity with its unit, the sign the report prints), feasible iterates filled, infeasible ones
+    (a constraint violated beyond ``constraint_tol``, or an invalid design) hollow grey, and the reported optimum
+    starred with a dotted line at its value. Feasibility needs the design per iterate (``result.history_x``);
+    without it the title says it is not recorded. Returns the Figure (saved to ``path`` if given)."""
+    from matplotlib.ticker import MaxNLocator
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from jaxbeam.plotting import new_axes, save
 
-    h = np.array([physical_objective(problem, v)[0] for v in result.history]) if result.history else np.array([])
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    ax.plot(np.arange(1, h.size + 1), h, "o-", ms=3)
-    import textwrap
+    from .plots import iterate_history, objective_quantity
 
-    _, sense, desc = physical_objective(problem, 0.0)
+    label, quantity = objective_quantity(problem)
+    h, feasible, physical = iterate_history(problem, result)
+    if not physical:
+        label = "driver objective (normalised) [–]"
+    best = quantity(result.objective, result.outputs) if physical else float(result.objective)
+    fig, ax = new_axes(ax, figsize=(6.0, 3.9))
+    it = np.arange(1, h.size + 1)
+    ax.plot(it, h, "-", color="0.6", lw=1, zorder=1)
+    if feasible is None:
+        ax.plot(it, h, "o", color="tab:blue", ms=4, label="iterate (feasibility not recorded)", zorder=2)
+    else:
+        ax.plot(it[feasible], h[feasible], "o", color="tab:blue", ms=4, label="feasible iterate", zorder=2)
+        if np.any(~feasible):
+            ax.plot(it[~feasible], h[~feasible], "o", mfc="none", mec="0.45", mew=1.2, ms=6,
+                    label="infeasible iterate", zorder=2)
+    if np.isfinite(best):
+        ax.axhline(best, color="tab:red", ls=":", lw=1)
+        ax.plot([max(h.size, 1)], [best], "*", color="tab:red", mec="k", ms=13, clip_on=False, zorder=3,
+                label=f"reported optimum: {best:.4g} {label.rpartition('[')[2].rstrip(']')}".rstrip()
+                + ("" if result.success else " (NOT successful)"))
+    target = getattr(problem.objective, "target", None)
+    if physical and type(problem.objective).__name__ == "TipTwistTarget" and target is not None:
+        ax.axhline(float(target), color="k", ls="--", lw=1, label=f"target {float(target):.4g} rad")
+    sense = "maximised" if getattr(problem.objective, "maximize", False) else "minimised"
+    if physical and type(problem.objective).__name__ == "TipTwistTarget":
+        sense = "placed at the target"
     ax.set_xlabel("iteration")
-    ax.set_ylabel(f"objective ({sense}d)")
-    ax.xaxis.set_major_locator(plt.MaxNLocator(integer=True))
-    ax.set_title(f"convergence ({result.driver})\n" + "\n".join(textwrap.wrap(desc, 70)), fontsize=9)
+    ax.set_ylabel(label, fontsize=8 if len(label) > 40 else 10)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.margins(x=0.04, y=0.08)
+    starts = f", best of {len(result.starts)} starts" if result.starts else ""
+    ax.set_title(f"convergence ({result.driver}{starts}; {sense})", fontsize=9)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    ax.legend(fontsize=7, loc="best")
+    return save(fig, path)
 
 
-def plot_objective_map(path, problem: Problem, axes, values, violation, result: OptimizeResult, grid_best, status=None):
+def plot_objective_map(path, problem: Problem, axes, values, violation, result: OptimizeResult, grid_best, status=None,
+                       *, ax=None):
     """The objective over the grid (1-D: a curve; 2-D: filled contours), infeasible points hatched, the closed
-    loop's unstable region outlined in red and its invalid points (NaN objective) left blank and outlined grey."""
-    import matplotlib
+    loop's unstable region outlined in red and its invalid points (NaN objective) left blank and outlined grey;
+    the gradient optimum (red star) and the best feasible grid point (black-edged white cross) drawn unclipped
+    on top. Returns the Figure (saved to ``path`` if given)."""
+    from jaxbeam.plotting import new_axes, save
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .plots import objective_quantity
 
+    label, _ = objective_quantity(problem)
+    if type(problem.objective).__name__ == "TipTwistTarget":  # the grid holds the driver's residual, not φ
+        label = "driver objective ((φ − φ*)/s)² [–]"
     sp = problem.space
-    fig, ax = plt.subplots(figsize=(6, 4.4))
+    fig, ax = new_axes(ax, figsize=(6.4, 4.6))
+    star = dict(marker="*", color="tab:red", mec="k", mew=0.8, ms=15, ls="none", clip_on=False, zorder=5)
+    cross = dict(marker="X", color="w", mec="k", mew=1.2, ms=10, ls="none", clip_on=False, zorder=4)
     if sp.size == 1:
-        ax.plot(axes[0], [physical_objective(problem, v)[0] for v in values])
-        ax.axvline(result.x[0], color="r", ls="--", label="optimum")
+        Z1 = np.array([physical_objective(problem, v)[0] for v in values])
+        ax.plot(axes[0], Z1, label="objective")
+        V1 = np.asarray(violation)
+        if np.any(V1 > problem.constraint_tol):
+            bad = np.where(V1 > problem.constraint_tol, Z1, np.nan)
+            ax.plot(axes[0], bad, "o", mfc="none", mec="0.45", ms=4, label="infeasible")
+        ax.axvline(result.x[0], color="tab:red", ls="--", lw=1)
+        ax.plot([result.x[0]], [physical_objective(problem, result.objective)[0]], label="optimum (gradient)", **star)
+        gb = float(np.ravel(grid_best)[0])
+        ax.plot([gb], [Z1[int(np.argmin(np.abs(np.asarray(axes[0]) - gb)))]], label="best grid point", **cross)
         ax.set_xlabel(f"{sp.names[0]} [{sp.variables[0].unit}]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.margins(x=0.03, y=0.08)
         if status is not None:
             from jaxbeam.plotting import shade_status
 
@@ -239,7 +284,7 @@ def plot_objective_map(path, problem: Problem, axes, values, violation, result: 
         Z = np.array([physical_objective(problem, v)[0] for v in values]).reshape(len(axes[0]), len(axes[1]), -1)[..., 0]
         V = np.asarray(violation).reshape(Z.shape)
         cs = ax.contourf(axes[1], axes[0], Z, levels=30, cmap="viridis")
-        fig.colorbar(cs, ax=ax, label=physical_objective(problem, 0.0)[2][:50])
+        fig.colorbar(cs, ax=ax, label=label)
         if np.any(V > problem.constraint_tol):
             bad = (V > problem.constraint_tol).astype(float)
             ax.contourf(axes[1], axes[0], bad, levels=[0.5, 1.5], colors="none", hatches=["///"])
@@ -254,13 +299,11 @@ def plot_objective_map(path, problem: Problem, axes, values, violation, result: 
                     ax.contourf(axes[1], axes[0], region, levels=[0.5, 1.5], colors="none", hatches=["xx"])
                     cs_s = ax.contour(axes[1], axes[0], region, levels=[0.5], colors=color, linewidths=1.4)
                     ax.clabel(cs_s, fmt={0.5: text}, fontsize=7)
-        ax.plot(result.x[1], result.x[0], "r*", ms=14, label="optimum (gradient)")
-        ax.plot(grid_best[1], grid_best[0], "wx", ms=9, mew=2, label="best grid point")
+        ax.plot([result.x[1]], [result.x[0]], label="optimum (gradient)", **star)
+        ax.plot([grid_best[1]], [grid_best[0]], label="best feasible grid point", **cross)
         ax.set_xlabel(f"{sp.names[1]} [{sp.variables[1].unit}]")
         ax.set_ylabel(f"{sp.names[0]} [{sp.variables[0].unit}]")
         ax.set_title("objective map (hatched: infeasible" + (", outlined: unstable/invalid)" if status is not None
-                                                              and np.any(np.asarray(status) != 0) else ")"))
+                                                              and np.any(np.asarray(status) != 0) else ")"), fontsize=10)
     ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return save(fig, path)

@@ -135,14 +135,14 @@ def compute(design, load: dict[str, float], *, model: str | None = None, n_terms
     return out, note
 
 
-def figure(result: dict):
-    """The plot of a :func:`compute` result: u0, v0 (mm) and φ (deg) along z (m); a matplotlib ``Figure``."""
-    from matplotlib.figure import Figure
+def figure(result: dict, ax=None):
+    """The plot of a :func:`compute` result: u0, v0 (mm) and φ (deg) along z (m); a pyplot-free matplotlib
+    ``Figure`` (no backend chosen). ``ax``: a pair of Axes (deflections, twist) to draw into instead."""
+    from jaxbeam.plotting import new_axes
 
     span = result["span"]
     z = np.asarray(span["z"])
-    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
-    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    fig, (ax1, ax2) = new_axes(ax, 2, 1, figsize=(7.0, 6.0), sharex=True)
     drawn = False
     for key, label, style in (("u0", "u0 (chordwise, x)", "-"), ("v0", "v0 (flapwise, y)", "--")):
         if span[key] is not None:
@@ -162,6 +162,7 @@ def figure(result: dict):
         ax2.text(0.5, 0.5, f"the {result['model']} model has no twist φ", ha="center", va="center",
                  transform=ax2.transAxes)
     ax2.set_ylabel("twist φ (deg)")
+    ax2.secondary_yaxis("right", functions=(np.radians, np.degrees)).set_ylabel("twist φ (rad)")
     ax2.set_xlabel("span z (m)")
     ax2.grid(True, alpha=0.3)
     ld = result["load"]
