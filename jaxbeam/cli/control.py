@@ -395,9 +395,17 @@ def _cmd_gain_sweep(args) -> int:
 
 
 def _require_out(args) -> None:
-    """``--out`` is needed unless ``--json`` prints the numbers (checked before the model is imported)."""
+    """``--out`` is needed unless ``--json`` prints the numbers; ``--out`` and ``--csv`` must be writable (their
+    folders are created). Checked before the model is imported: a bad path is one line, exit 2."""
     if not args.out and not args.json:
         raise ValueError("--out FILE.png is required (or --json to print the numbers)")
+    for option, path in (("--out", args.out), ("--csv", args.csv)):
+        if path:
+            try:
+                os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+                _check_writable(path, option)
+            except OSError as err:
+                raise ValueError(str(err) if option in str(err) else f"{option} {path}: {err.strerror or err}") from None
 
 
 def _wrote(args) -> str:
