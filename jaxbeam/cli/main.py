@@ -311,7 +311,7 @@ def _cmd_validate(args) -> int:
     return 1 if bad else 0
 
 
-_PLUGINS = ("jaxbeam.cli.timoshenko", "jaxbeam.cli.control", "jaxbeam.cli.static", "optimize.cli")
+_PLUGINS = ("jaxbeam.cli.timoshenko", "jaxbeam.cli.control", "jaxbeam.cli.static", "optimize.cli", "jaxbeam.cli.figures")
 
 
 def build_parser() -> argparse.ArgumentParser:
