@@ -49,9 +49,20 @@ def test_readme_command_lines_run(tmp_path, monkeypatch, capsys):
         assert rc == 0 or (cmd.startswith("jaxbeam optimize") and rc == 1), f"{cmd!r} exited {rc}: {err}"
 
 
+#: optional extras a README block may import; the block is skipped (not failed) where the extra is absent
+_EXTRAS = {"control": "python-control", "openmdao": "OpenMDAO"}
+
+
 @pytest.mark.slow
-def test_readme_python_blocks_run(monkeypatch):
+@pytest.mark.parametrize("k", range(len(_blocks("python"))), ids=lambda k: f"block{k + 1}")
+def test_readme_python_block_runs_on_its_own(k, monkeypatch, capsys):
+    """Each block runs in a fresh namespace (a reader copies one block, not the page) and prints something."""
+    import importlib.util
+
+    block = _blocks("python")[k]
+    for module, name in _EXTRAS.items():
+        if re.search(rf"^\s*import {module}\b|^\s*from {module}\b", block, re.M) and importlib.util.find_spec(module) is None:
+            pytest.skip(f"README python block {k + 1} needs {name} (pip install 'jaxbeam[{module}]')")
     monkeypatch.chdir(ROOT)
-    namespace: dict = {"__name__": "__main__"}
-    for k, block in enumerate(_blocks("python")):
-        exec(compile(block, f"README.md python block {k + 1}", "exec"), namespace)
+    exec(compile(block, f"README.md python block {k + 1}", "exec"), {"__name__": "__main__"})
+    assert capsys.readouterr().out.strip(), f"README python block {k + 1} prints nothing"
