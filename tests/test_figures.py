@@ -122,3 +122,15 @@ def test_committed_gallery_matches_the_committed_captions():
     assert gallery.read_text(encoding="utf-8") == gallery_markdown(str(figures), str(gallery))
     for n in NUMBERS:
         assert (figures / f"fig_{n.replace('.', '_')}.png").stat().st_size > 10_000
+
+
+def test_json_lists_the_written_figures_and_the_gallery_links_them(tmp_path, capsys):
+    import json
+
+    from jaxbeam.cli import main
+
+    gallery = tmp_path / "docs" / "gallery.md"
+    assert main(["figures", "--out", str(tmp_path / "figs"), "--only", "4.3", "--json", "--gallery", str(gallery)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [f["number"] for f in out["figures"]] == ["4.3"] and out["figures"][0]["caption"]
+    assert "](../figs/fig_4_3.png)" in gallery.read_text(encoding="utf-8")

@@ -42,6 +42,8 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="also write a gallery page (e.g. docs/gallery.md): every figure with its caption, image "
                         "links relative to the page")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object: per figure its number, title, file and caption (implies --quiet)")
 
     def error(message):
         p.exit(2, f"jaxbeam: error: {message} (see jaxbeam figures --help)\n")
@@ -61,9 +63,20 @@ def run(args) -> int:
         check_writable(os.path.dirname(os.path.abspath(args.gallery)))
     from jaxbeam.figures.render import generate, write_gallery
 
-    generate(args.out, args.only, quiet=args.quiet)
+    done = []
+    generate(args.out, args.only, quiet=args.quiet or args.json, on_figure=done.append)
     if args.gallery is not None:
         write_gallery(args.out, args.gallery)
+    if args.json:
+        import json
+        import os
+
+        from jaxbeam.figures import file_name
+
+        print(json.dumps({"figures": [{"number": r.number, "title": r.title,
+                                       "file": os.path.join(args.out, file_name(r.number)), "caption": r.caption}
+                                      for r in done],
+                          "index": os.path.join(args.out, "index.md"), "gallery": args.gallery}, allow_nan=False))
     return 0
 
 
