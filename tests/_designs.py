@@ -67,3 +67,26 @@ def freqs_jit(a, mu, length, model, n_terms):
     """All natural frequencies (rad/s, ascending) of the Galerkin model built from (a, μ, L)."""
     M, K = jaxbeam.assemble(a, mu, length, model, n_terms)
     return jnp.sqrt(jaxbeam.generalized_eigh(K, M)[0])
+
+
+#: the Table 3.1 box at 15° with a 0.1 mm flap piezo layer on the flanges: the head of the control tests'
+#: DESIGN.toml texts (each appends its own [piezo.chord]/[control]/[analysis] tables)
+BOX_FLAP_PIEZO_TOML = """
+[section]
+shape = "box"
+width = 0.0254
+depth = 0.00508
+
+[laminate]
+material = "graphite-epoxy-table-3.1"
+angles_deg = [15, 15, 15, 15, 15, 15]
+ply_thickness = 0.000169333
+
+[beam]
+length = 0.254
+
+[piezo.flap]
+material = "PZT-4"
+thickness = 1e-4
+walls = [1, 3]
+"""

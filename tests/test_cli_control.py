@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from _designs import BOX_FLAP_PIEZO_TOML
 
 from jaxbeam.cli import main
 from jaxbeam.design.control_tables import parse_control, parse_piezo
@@ -11,25 +12,7 @@ from jaxbeam.structure.materials import MATERIALS
 
 pytestmark = pytest.mark.timeout(300)
 
-DESIGN = """
-[section]
-shape = "box"
-width = 0.0254
-depth = 0.00508
-
-[laminate]
-material = "graphite-epoxy-table-3.1"
-angles_deg = [15, 15, 15, 15, 15, 15]
-ply_thickness = 0.000169333
-
-[beam]
-length = 0.254
-
-[piezo.flap]
-material = "PZT-4"
-thickness = 1e-4
-walls = [1, 3]
-
+DESIGN = BOX_FLAP_PIEZO_TOML + """
 [piezo.chord]
 thickness = 1e-4
 walls = [0, 2]

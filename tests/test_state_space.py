@@ -13,6 +13,7 @@ import os
 import numpy as np
 import pytest
 import scipy.linalg as sl
+from _designs import BOX_FLAP_PIEZO_TOML
 from scipy.optimize import linear_sum_assignment
 
 import jaxbeam
@@ -225,25 +226,7 @@ def test_npz_round_trip(plant, tmp_path):
     np.testing.assert_array_equal(back.lqr_weights.eta, ss.lqr_weights.eta)
 
 
-DESIGN = """
-[section]
-shape = "box"
-width = 0.0254
-depth = 0.00508
-
-[laminate]
-material = "graphite-epoxy-table-3.1"
-angles_deg = [15, 15, 15, 15, 15, 15]
-ply_thickness = 0.000169333
-
-[beam]
-length = 0.254
-
-[piezo.flap]
-material = "PZT-4"
-thickness = 1e-4
-walls = [1, 3]
-
+DESIGN = BOX_FLAP_PIEZO_TOML + """
 [control]
 kp = 1.5
 kv = 1e-4

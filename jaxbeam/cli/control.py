@@ -358,8 +358,6 @@ def _cmd_gain_sweep(args) -> int:
             w.writerow(["ply_angle_deg", args.gain, "mode", "damped_frequency_rad_s", "damping", "status"])
             w.writerows(rows)
     if args.json:
-        from jaxbeam.provenance import provenance
-
         out = {
             "design": label if args.ply_angles is None else label.split(" ")[0],
             "model": model,
@@ -383,13 +381,8 @@ def _cmd_gain_sweep(args) -> int:
                            "damped_frequencies_rad_s": _json_list(s.damped_frequencies[:, r]),
                            "damping": _json_list(s.damping[:, r])} for r in range(s.eigenvalues.shape[1])],
             } for a, s in sweeps.items()],
-            "figure": args.out,
-            "csv": args.csv,
-            "provenance": provenance("jaxbeam gain-sweep", model=model, n_terms=st.n_terms,
-                                     theory=args.resolved_theory),
         }
-        _print_json(out)
-        return 0
+        return _print_files_json(out, args, "jaxbeam gain-sweep", model, st.n_terms)
     print(_wrote(args))
     return 0
 
@@ -406,6 +399,16 @@ def _require_out(args) -> None:
                 _check_writable(path, option)
             except OSError as err:
                 raise ValueError(str(err) if option in str(err) else f"{option} {path}: {err.strerror or err}") from None
+
+
+def _print_files_json(out: dict, args, command: str, model: str, n_terms: int) -> int:
+    """Print ``out`` with the files written (``figure``, ``csv``) and its provenance as strict JSON; exit status 0."""
+    from jaxbeam.provenance import provenance
+
+    out.update(figure=args.out, csv=args.csv,
+               provenance=provenance(command, model=model, n_terms=n_terms, theory=args.resolved_theory))
+    _print_json(out)
+    return 0
 
 
 def _wrote(args) -> str:
@@ -457,7 +460,6 @@ def _cmd_response(args) -> int:
             w.writerow(list(cols))
             w.writerows(np.stack(list(cols.values()), axis=1).tolist())
     if args.json:
-        from jaxbeam.provenance import provenance
 
         def one(law):
             d, r = hist[law]
@@ -482,13 +484,8 @@ def _cmd_response(args) -> int:
             "laws": list(laws),
             "t_s": _json_list(t),
             "responses": {law: one(law) for law in laws},
-            "figure": args.out,
-            "csv": args.csv,
-            "provenance": provenance("jaxbeam response", model=model, n_terms=st.n_terms,
-                                     theory=args.resolved_theory),
         }
-        _print_json(out)
-        return 0
+        return _print_files_json(out, args, "jaxbeam response", model, st.n_terms)
     print(_wrote(args))
     return 0
 

@@ -21,6 +21,14 @@ STIFFNESS_PANELS = (
 )
 
 
+def frequency_vs_angle_axes(ax, which: str = "major") -> None:
+    """Axis labels (ply angle θ in deg; natural frequency ω in rad/s), 15° ticks and the grid of a frequency plot."""
+    ax.set_xlabel("ply angle θ (deg, from s toward z)")
+    ax.set_ylabel("natural frequency ω (rad/s)")
+    ax.set_xticks(np.arange(0, 91, 15))
+    ax.grid(True, alpha=0.3, which=which)
+
+
 def _a(sweep, i, j):
     return sweep.a[:, i - 1, j - 1]
 
@@ -95,10 +103,7 @@ def fig_3_4(ctx):
     ax.plot(th, w[1], "o", mfc="none", color="C0", ms=8, label="Table 3.2 ω_vertical (1st), thesis")
     ax.plot(th, w[3], "s", mfc="none", color="C1", ms=8, label="Table 3.2 ω_vertical (2nd), thesis")
     ax.set_yscale("log")
-    ax.set_xlabel("ply angle θ (deg, from s toward z)")
-    ax.set_ylabel("natural frequency ω (rad/s)")
-    ax.set_xticks(np.arange(0, 91, 15))
-    ax.grid(True, alpha=0.3, which="both")
+    frequency_vs_angle_axes(ax, which="both")
     ax.legend(loc="upper left", fontsize=9)
     ax.set_title("Box beam (Table 3.1): first two flapwise (vertical) bending frequencies")
     err = np.max(np.abs(np.stack([_interp(s.angles, flap[:, 0], th) / w[1], _interp(s.angles, flap[:, 1], th) / w[3]]) - 1))
@@ -127,10 +132,7 @@ def fig_3_5(ctx):
     ax.plot(th, w[2], "o", mfc="none", color="C0", ms=8, label="Table 3.2 ω_horizontal (1st), thesis")
     ax.plot(th, w[4], "s", mfc="none", color="C3", ms=8, label="Table 3.2 ω_horizontal (2nd), thesis")
     ax.set_yscale("log")
-    ax.set_xlabel("ply angle θ (deg, from s toward z)")
-    ax.set_ylabel("natural frequency ω (rad/s)")
-    ax.set_xticks(np.arange(0, 91, 15))
-    ax.grid(True, alpha=0.3, which="both")
+    frequency_vs_angle_axes(ax, which="both")
     ax.legend(loc="lower right", fontsize=8.5)
     ax.set_title("Box beam (Table 3.1): first two chordwise (lateral) bending frequencies")
     lab4 = [s.labels[int(np.argmin(np.abs(s.angles - a)))][3] for a in th]
@@ -191,10 +193,7 @@ def fig_3_8(ctx):
     fig = Figure(figsize=(8.0, 4.8), layout="constrained")
     ax = fig.add_subplot()
     f = freq_vs_angle(ax, s)
-    ax.set_xlabel("ply angle θ (deg, from s toward z)")
-    ax.set_ylabel("natural frequency ω (rad/s)")
-    ax.set_xticks(np.arange(0, 91, 15))
-    ax.grid(True, alpha=0.3)
+    frequency_vs_angle_axes(ax)
     ax.legend(loc="upper left", fontsize=9, title="flapwise: wide pale, chordwise: dashed on top (they coincide)", title_fontsize=8)
     ax.set_title("Diamond wing (sec. 3.4): first two bending frequencies")
     d = np.nanmax(np.abs(f["chordwise"] / f["flapwise"] - 1))

@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from jaxbeam.cases.examples import DIAMOND
-from jaxbeam.figures.chapter3 import freq_vs_angle, stiffness_figure
+from jaxbeam.figures.chapter3 import freq_vs_angle, frequency_vs_angle_axes, stiffness_figure
 
 #: the sweeps' gains: K_p dimensionless (V/V), K_v in s
 KP = np.linspace(0.0, 200.0, 81)
@@ -166,10 +166,7 @@ def fig_4_5(ctx):
     for k in range(2):
         ax.plot(h.angles, hf[:, k], ":", color="0.35", lw=1.2,
                 label="host alone, no piezo (Fig 3.8)" if k == 0 else None)
-    ax.set_xlabel("ply angle θ (deg, from s toward z)")
-    ax.set_ylabel("natural frequency ω (rad/s)")
-    ax.set_xticks(np.arange(0, 91, 15))
-    ax.grid(True, alpha=0.3)
+    frequency_vs_angle_axes(ax)
     ax.legend(loc="upper left", fontsize=9, title="flapwise: wide pale, chordwise: dashed on top", title_fontsize=8)
     ax.set_title("Adaptive diamond wing, zero feedback gain: first two bending frequencies")
     d = np.nanmax(np.abs(f["chordwise"] / f["flapwise"] - 1))
