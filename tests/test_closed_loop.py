@@ -106,8 +106,9 @@ def test_overdamped_poles_are_real_and_reported_below_the_modes():
     # the diamond's fundamental pair under LQR alpha = 0, beta = 10: a repeated overdamped pair whose real poles
     # LAPACK returns with ~1e-13 imaginary noise of either sign. Noise must not make one of them "mode 1".
     lam = jnp.array([-80.35 + 2e-13j, -80.35 - 2e-13j, -383.6 + 0j, -383.6 + 1e-12j, -613 + 647j, -613 - 647j])
+    select = jax.jit(cl.select_modes, static_argnums=1)  # one compilation, not one per eager op
     for perm in (slice(None), slice(None, None, -1)):
-        sel, osc = cl.select_modes(lam[perm], 5)
+        sel, osc = select(lam[perm], 5)
         np.testing.assert_array_equal(np.asarray(sel), [-613 + 647j, -80.35, -80.35, -383.6, -383.6])
         assert list(np.asarray(osc)) == [True, False, False, False, False]
         np.testing.assert_array_equal(np.asarray(cl.damping_factor(sel))[1:], 1.0)
@@ -115,7 +116,7 @@ def test_overdamped_poles_are_real_and_reported_below_the_modes():
         np.testing.assert_array_equal(cl.real_poles_below(lam[perm], sel), [-80.35, -80.35, -383.6, -383.6])
     assert cl.real_poles_below(lam, jnp.array([-1.0 + 0j])).size == 0  # no oscillatory mode selected
     # a pole just off the axis by more than the tolerance stays oscillatory
-    sel, osc = cl.select_modes(jnp.array([-1.0 + 1e-5j, -1.0 - 1e-5j]), 1)
+    sel, osc = jax.jit(cl.select_modes, static_argnums=1)(jnp.array([-1.0 + 1e-5j, -1.0 - 1e-5j]), 1)
     assert bool(osc[0]) and float(jnp.imag(sel[0])) == 1e-5
     assert float(cl.damping_factor(jnp.array(0j))) == 0.0
     # a heavily damped high mode (small Im λ, large |λ|) ranks by its natural frequency |λ|, not by Im λ

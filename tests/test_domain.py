@@ -68,6 +68,7 @@ def _rejected(parts) -> bool:
     return False
 
 
+@pytest.mark.slow  # > 6 s cold: moved to CI's slow phase to keep the default run under 5 minutes
 def test_mask_agrees_with_constructor_checks():
     rng = np.random.default_rng(13)
     cases = [(k, _perturb(p, rng)) for k, p in enumerate(_nominal()) for _ in range(24)]
@@ -96,6 +97,7 @@ def test_nominal_designs_are_inside(parts):
     assert int(violations(*parts)) == 0
 
 
+@pytest.mark.slow  # > 6 s cold: moved to CI's slow phase to keep the default run under 5 minutes
 def test_traced_closed_loop_of_a_design_outside_the_domain_is_invalid():
     """The design-level closed loops under a user's own jit: piezo thicker than the host comes back invalid
     (NaN, never numbers), and the valid design's numbers are untouched."""

@@ -228,7 +228,7 @@ def _mp_frequencies(M, K, dps=50):
     return np.sqrt(np.sort([float(e) for e in E]))
 
 
-@pytest.mark.parametrize("solver", ["reduced", "full"])
+@pytest.mark.parametrize("solver", [pytest.param("reduced", marks=pytest.mark.slow), "full"])  # reduced: > 6 s cold
 def test_issue_13_reproducer_rows_are_right_or_invalid(solver):
     """The SWEEP.toml of issue 13 (λ_N/λ_1 ≈ 8e16): no row −inf or laundered to damping 0; the frequencies
     match a 50-digit reference of the same matrices; every row is unstable (C < 0 with K_v > 0 is

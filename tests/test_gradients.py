@@ -57,7 +57,7 @@ def test_base_design_is_valid_and_non_degenerate():
     assert np.all(np.diff(w) / w[1:] > 0.1)  # well separated: single eigenvalues are differentiable
 
 
-@pytest.mark.parametrize("group", [pytest.param(g, marks=pytest.mark.slow) if g in ("angles", "thicknesses") else g
+@pytest.mark.parametrize("group", [pytest.param(g, marks=pytest.mark.slow) if g in ("angles", "thicknesses", "width_depth") else g
                                    for g in GROUPS])  # 8 s cold each: CI's slow phase
 def test_check_grads_through_whole_chain(group):
     s = SLICES[group]

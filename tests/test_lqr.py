@@ -45,6 +45,7 @@ def test_solve_care_gradient_small_system():
     check_grads(f, (A, B, Q, R), order=1, modes=["rev"], atol=1e-6, rtol=1e-6)
 
 
+@pytest.mark.slow  # > 6 s cold: moved to CI's slow phase to keep the default run under 5 minutes
 def test_single_channel_uncontrollable_axis_is_reduced():
     """One flap channel: the chord modes get no input (box at θ = 0; the diamond at any angle)."""
     b = jb.box_beam_table_3_1(0.0)

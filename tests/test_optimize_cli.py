@@ -16,6 +16,7 @@ from optimize.config import load_problem, parse_problem, parse_sweep
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow  # > 6 s cold: moved to CI's slow phase to keep the default run under 5 minutes
 def test_placement_problem_file_end_to_end(tmp_path, capsys):
     rc = main(["optimize", str(ROOT / "examples" / "placement_problem.toml"), "--out", str(tmp_path), "--quiet"])
     assert rc == 0

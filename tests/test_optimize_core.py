@@ -129,6 +129,7 @@ def test_constraint_violation_is_not_success():
 SPEC = SweepSpec(MODEL.outputs, ("ply_angle",), ("frequencies", "mass"), chunk=64)
 
 
+@pytest.mark.slow  # > 6 s cold: moved to CI's slow phase to keep the default run under 5 minutes
 def test_chunked_sweep_equals_direct_and_pads_without_recompiling():
     x = np.linspace(0.0, 90.0, 150)[:, None]  # 3 chunks, the last one padded
     res = evaluate(SPEC, x)

@@ -51,6 +51,7 @@ def _layout(beam):
     return piezo_layout([piezo_layer("flap", t, "PZT-4"), piezo_layer("chord", t, "PZT-4")])
 
 
+@pytest.mark.slow  # > 6 s cold: moved to CI's slow phase to keep the default run under 5 minutes
 def test_matches_full_solution(designs):
     for name, beam, g in designs:
         lay = _layout(beam)
@@ -142,7 +143,8 @@ def _objective(path: str, n_terms=6):
     return jax.jit(f), jax.jit(jax.grad(f))
 
 
-@pytest.mark.parametrize("path", [pytest.param("system", marks=pytest.mark.slow), "design"])  # > 7 s cold each
+@pytest.mark.slow  # > 7 s cold each: CI's slow phase
+@pytest.mark.parametrize("path", ["system", "design"])
 def test_gradient_matches_finite_differences_and_is_finite_at_the_diamond(path):
     f, df = _objective(path)
     p = jnp.array([30.0, 0.05, 1e-3])  # the diamond: exact double frequencies at every angle

@@ -76,6 +76,7 @@ def _check_agreement(r, q):
     np.testing.assert_array_equal(r["max_real_part"] > 1e-7, q["max_real_part"] > 1e-7)
 
 
+@pytest.mark.slow  # > 6 s cold: moved to CI's slow phase to keep the default run under 5 minutes
 def test_reduced_solver_matches_full_on_the_main_job():
     """The default problem (diamond, n_terms 8, 2 modes) over its box θ ∈ [0, 45]°, K_v ∈ [0, 0.2] s, and
     beyond it to θ = 90° where the sensor constant C changes sign and the loop goes unstable."""
