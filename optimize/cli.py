@@ -180,8 +180,20 @@ def _damping_plots(out: Path, cfg, res, args) -> None:
     opt_values = {**dict(sp.fixed), **res.design}
     init_values = {**dict(sp.fixed), **sp.as_dict(sp.initial)}
     kvs, xi, kv_status = damping_vs_kv(cfg.problem, opt_values)
-    plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values, kvs, xi, names=sp.names, status=kv_status)
+    plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values, kvs, xi, names=sp.names, status=kv_status,
+                       mode_labels=_mode_names(model, opt_values, np.shape(xi)[1]))
     plot_impulse_before_after(out / "impulse_response.png", model, init_values, opt_values, names=sp.names)
+
+
+def _mode_names(model, values: dict, n_modes: int) -> list[str]:
+    """'flapwise', 'chordwise' … for the first ``n_modes`` closed-loop modes at ``values`` (labels at the design's
+    gains, :func:`jaxbeam.control.closed_loop.mode_labels`)."""
+    from jaxbeam.control.closed_loop import mode_labels
+    from jaxbeam.structure.assembled import assemble_structure
+
+    beam, layout, g = model.parts(values)
+    sys = assemble_structure(beam, layout, discretisation=model.discretisation)
+    return mode_labels(sys, g, n_modes, model=model.model)
 
 
 def _solver_text(model) -> str:
