@@ -21,6 +21,15 @@ STIFFNESS_PANELS = (
 )
 
 
+def table_3_2_markers(ax, angles, first, second) -> None:
+    """The thesis's Table 3.2 columns ``first`` and ``second`` — (values rad/s, colour, column name) — as hollow
+    markers over a log frequency axis with :func:`frequency_vs_angle_axes`."""
+    for (values, color, name), marker in ((first, "o"), (second, "s")):
+        ax.plot(angles, values, marker, mfc="none", color=color, ms=8, label=f"Table 3.2 {name}, thesis")
+    ax.set_yscale("log")
+    frequency_vs_angle_axes(ax, which="both")
+
+
 def frequency_vs_angle_axes(ax, which: str = "major") -> None:
     """Axis labels (ply angle θ in deg; natural frequency ω in rad/s), 15° ticks and the grid of a frequency plot."""
     ax.set_xlabel("ply angle θ (deg, from s toward z)")
@@ -100,10 +109,7 @@ def fig_3_4(ctx):
     ax = fig.add_subplot()
     for k, (col, name) in enumerate(((flap[:, 0], "1st flapwise (jaxbeam)"), (flap[:, 1], "2nd flapwise (jaxbeam)"))):
         ax.plot(s.angles, col, color=f"C{k}", label=name)
-    ax.plot(th, w[1], "o", mfc="none", color="C0", ms=8, label="Table 3.2 ω_vertical (1st), thesis")
-    ax.plot(th, w[3], "s", mfc="none", color="C1", ms=8, label="Table 3.2 ω_vertical (2nd), thesis")
-    ax.set_yscale("log")
-    frequency_vs_angle_axes(ax, which="both")
+    table_3_2_markers(ax, th, (w[1], "C0", "ω_vertical (1st)"), (w[3], "C1", "ω_vertical (2nd)"))
     ax.legend(loc="upper left", fontsize=9)
     ax.set_title("Box beam (Table 3.1): first two flapwise (vertical) bending frequencies")
     err = np.max(np.abs(np.stack([_interp(s.angles, flap[:, 0], th) / w[1], _interp(s.angles, flap[:, 1], th) / w[3]]) - 1))
@@ -129,10 +135,7 @@ def fig_3_5(ctx):
     ax.plot(s.angles, chord[:, 1], color="C1", label="2nd chordwise (jaxbeam)")
     ax.plot(s.angles, fourth, ":", color="C3", lw=2,
             label="4th-lowest frequency (jaxbeam): what Table 3.2 lists as 2nd 'horizontal'")
-    ax.plot(th, w[2], "o", mfc="none", color="C0", ms=8, label="Table 3.2 ω_horizontal (1st), thesis")
-    ax.plot(th, w[4], "s", mfc="none", color="C3", ms=8, label="Table 3.2 ω_horizontal (2nd), thesis")
-    ax.set_yscale("log")
-    frequency_vs_angle_axes(ax, which="both")
+    table_3_2_markers(ax, th, (w[2], "C0", "ω_horizontal (1st)"), (w[4], "C3", "ω_horizontal (2nd)"))
     ax.legend(loc="lower right", fontsize=8.5)
     ax.set_title("Box beam (Table 3.1): first two chordwise (lateral) bending frequencies")
     lab4 = [s.labels[int(np.argmin(np.abs(s.angles - a)))][3] for a in th]
