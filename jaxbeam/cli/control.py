@@ -81,30 +81,26 @@ def _os_error(err: OSError) -> int:
     return 2
 
 
-def _spectrum_order(lam: np.ndarray, real_tol: float) -> np.ndarray:
-    """Each mode of a full spectrum once, in the listing order of :func:`jaxbeam.control.closed_loop.select_indices`
-    (oscillatory, Im λ > 0, by natural frequency |λ|, then real ones, |Im λ| ≤ ``real_tol``·|λ|, by |λ|; conjugates
-    dropped). Numpy."""
-    real = np.abs(lam.imag) <= real_tol * np.abs(lam)
-    keep = real | (lam.imag > 0)
-    lam, real = lam[keep], real[keep]
-    return lam[np.lexsort((np.abs(lam), real))]
-
-
-def _max_real_part_mode(all_eigenvalues, listed, labels, spectrum: str, real_tol: float,
-                        label_of=None) -> dict | None:
+def _max_real_part_mode(all_eigenvalues, listed, labels, spectrum: str, label_of=None) -> dict | None:
     """Where ``max_real_part`` comes from: the mode of the full spectrum (``all_eigenvalues``, every state of the
     solver) whose eigenvalue has the largest real part, its number in that spectrum's listing order (1-based, the
     order of the listed modes), whether it is among the ``listed`` eigenvalues (and its label). ``None`` when the
-    spectrum is not finite (status ``invalid``). ``real_tol``: :data:`jaxbeam.control.closed_loop.REAL_TOLERANCE`.
+    spectrum is not finite (status ``invalid``). The listing order is
+    :func:`jaxbeam.control.closed_loop.select_indices`'s, conjugates dropped.
     ``label_of(k)``: the label of mode k (1-based) when not listed."""
     lam = np.asarray(all_eigenvalues, complex)
     if lam.size == 0 or not np.all(np.isfinite(lam)):
         return None
-    top = lam[int(np.argmax(lam.real))]
-    real = abs(top.imag) <= real_tol * abs(top)
+    import jax.numpy as jnp
+
+    from jaxbeam.control.closed_loop import real_mask, select_indices
+
+    is_real = np.asarray(real_mask(jnp.asarray(lam)))
+    i_top = int(np.argmax(lam.real))
+    top, real = lam[i_top], bool(is_real[i_top])
     top = np.conj(top) if top.imag < 0 and not real else top
-    order = _spectrum_order(lam, real_tol)
+    ranked = np.asarray(select_indices(jnp.asarray(lam), lam.size))  # the listing order; conjugates last
+    order = lam[ranked][is_real[ranked] | (lam[ranked].imag > 0)]
     k = int(np.argmin(np.abs(order - top)))
     listed = np.asarray(listed, complex)
     hit = np.flatnonzero(np.isclose(listed, top, rtol=1e-12, atol=0.0)) if listed.size else np.array([], int)
@@ -195,7 +191,7 @@ def _cmd_closed_loop(args) -> int:
             return _os_error(err)
     label, beam, layout, st, model = _load(args, args.ply_angle)
     from jaxbeam import status as design_status
-    from jaxbeam.control.closed_loop import REAL_TOLERANCE, mode_labels, real_poles_below
+    from jaxbeam.control.closed_loop import mode_labels, real_poles_below
     from jaxbeam.control.reduced import DEFAULT_N_STATIC
     from jaxbeam.control.solver import Solver, retained_modes_for
     from jaxbeam.structure.assembled import assemble_structure
@@ -235,8 +231,7 @@ def _cmd_closed_loop(args) -> int:
         "invalid_reason": design_status.reasons(int(r.invalid_reason)),
         "max_real_part": _json_number(r.max_real_part),
         # which mode max_real_part comes from: it ranges over every eigenvalue, listed or not (null when invalid)
-        "max_real_part_mode": _max_real_part_mode(r.all_eigenvalues, lam, labels, spectrum, REAL_TOLERANCE,
-                                                  label_of),
+        "max_real_part_mode": _max_real_part_mode(r.all_eigenvalues, lam, labels, spectrum, label_of),
         "non_oscillatory_eigenvalues": _json_pairs(lam[~osc & np.isfinite(lam)]),
         # real (overdamped, creeping or divergent) poles below the highest listed oscillatory mode: the mode
         # numbers count oscillatory modes only (docs/theory.md §5.1)

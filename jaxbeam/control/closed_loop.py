@@ -248,10 +248,10 @@ def real_poles_below(all_eigenvalues, eigenvalues) -> np.ndarray:
     overdamped, creeping (λ → 0 as K_v → ∞) or divergent branches that the oscillatory mode numbering skips.
     Numpy, for reports; an empty array when there are none or no selected mode oscillates."""
     lam_all, sel = np.asarray(all_eigenvalues), np.asarray(eigenvalues)
-    osc = sel[np.abs(sel.imag) > REAL_TOLERANCE * np.abs(sel)]
+    osc = sel[~np.asarray(real_mask(jnp.asarray(sel)))]
     if osc.size == 0 or not np.all(np.isfinite(osc)):
         return np.zeros(0)
-    real = lam_all[np.isfinite(lam_all) & (np.abs(lam_all.imag) <= REAL_TOLERANCE * np.abs(lam_all))].real
+    real = lam_all[np.isfinite(lam_all) & np.asarray(real_mask(jnp.asarray(lam_all)))].real
     real = real[np.abs(real) < np.max(np.abs(osc))]
     return real[np.argsort(np.abs(real))]
 
