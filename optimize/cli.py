@@ -86,12 +86,14 @@ def run_optimize(args) -> int:
         grid = {"levels": list(cfg.grid_levels), "best_x": pts[k].tolist(), "best_objective": float(masked[k]),
                 "grid_step": steps.tolist(), "agrees": within, "summary": summary,
                 "compilations_per_chunk": grid_stats.get("compilations", {})}
+    notes = _optimum_closed_loop(cfg, res) if cfg.model.piezo else {}
+    labels = notes.pop("mode_labels", None)
     out.mkdir(parents=True, exist_ok=True)
     if not args.no_plots:
         plot_convergence(out / "convergence.png", res, prob)
         if grid is not None:
             plot_objective_map(out / "objective_map.png", prob, axes, vals, viol, res, pts[k], status=grid_status)
-        _damping_plots(out, cfg, res, args)
+        _damping_plots(out, cfg, res, args, labels)
     optimum = write_optimum(out / "optimum.toml", cfg, res)
     extra = {
         "problem_file": str(path),
@@ -102,7 +104,6 @@ def run_optimize(args) -> int:
                                  design=cfg.model.source, problem=str(path),
                                  **({"solver": cfg.model.solver} if cfg.model.piezo else {})),
     }
-    notes = _optimum_closed_loop_notes(cfg, res) if cfg.model.piezo else {}
     extra.update(notes)
     rep = write_report(out, prob, res, grid=grid, title="jaxbeam optimize", extra=extra)
     if args.json:
@@ -120,29 +121,28 @@ def run_optimize(args) -> int:
     return 0 if res.success else 1
 
 
-def _optimum_closed_loop_notes(cfg, res) -> dict:
-    """The optimum's concrete closed loop, for what the traced optimizer cannot say: a warning line per channel
-    whose C is negative (:func:`jaxbeam.control.closed_loop.negative_coupling`) and the real poles that the
-    oscillatory mode numbering skips (:func:`~jaxbeam.control.closed_loop.real_poles_below`; docs/theory.md §5.1).
-    Returns the report entries ``sensor_coefficients_N_m_per_rad`` and ``real_poles_below_modes_1_per_s``."""
-    import warnings
-
-    from jaxbeam.control.closed_loop import closed_loop, real_poles_below, warn_negative_coupling
+def _optimum_closed_loop(cfg, res) -> dict:
+    """The optimum's concrete closed loop, for what the traced optimizer cannot say, from one assembled structure
+    (:func:`jaxbeam.control.closed_loop.modal_report`): a warning line per channel whose C is negative
+    (:func:`~jaxbeam.control.closed_loop.warn_negative_coupling`), a note naming the real poles that the oscillatory
+    mode numbering skips (:func:`~jaxbeam.control.closed_loop.real_poles_below`; docs/theory.md §5.1), and the
+    mode labels of the plots. Returns the report entries ``sensor_coefficients_N_m_per_rad`` and
+    ``real_poles_below_modes_1_per_s``, and ``mode_labels`` (popped by the caller)."""
+    from jaxbeam.control.closed_loop import modal_report, real_poles_below, warn_negative_coupling
+    from jaxbeam.structure.assembled import assemble_structure
 
     model = cfg.model
     beam, layout, g = model.parts({**dict(cfg.problem.space.fixed), **res.design})
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # said once below, with the optimum named
-        cl = closed_loop(beam, layout, g, n_terms=model.n_terms, model=model.model, theory=model.theory,
-                         n_modes=max(model.n_frequencies, 2))
-    warn_negative_coupling(cl.c, np.isin(["flap", "chord"], layout.channels), where="optimize: at the optimum")
-    below = real_poles_below(cl.all_eigenvalues, cl.eigenvalues)
+    structure = assemble_structure(beam, layout, discretisation=model.discretisation)
+    labels, lam_all, listed = modal_report(structure, g, max(model.n_frequencies, 2), model=model.model)
+    warn_negative_coupling(structure.c, structure.coefficients.present, where="optimize: at the optimum")
+    below = real_poles_below(lam_all, listed)
     if below.size:
         print(f"jaxbeam: note: optimize: {below.size} real (overdamped or creeping) pole(s) at "
               f"{', '.join(f'{v:.4g}' for v in below)} 1/s lie below the listed oscillatory modes at the optimum; "
               "mode numbers count oscillatory modes (docs/theory.md §5.1)", file=sys.stderr)
-    return {"sensor_coefficients_N_m_per_rad": np.asarray(cl.c).tolist(),
-            "real_poles_below_modes_1_per_s": below.tolist()}
+    return {"sensor_coefficients_N_m_per_rad": np.asarray(structure.c).tolist(),
+            "real_poles_below_modes_1_per_s": below.tolist(), "mode_labels": labels}
 
 
 def write_optimum(path: Path, cfg, res) -> Path:
@@ -165,7 +165,7 @@ def write_optimum(path: Path, cfg, res) -> Path:
     return path
 
 
-def _damping_plots(out: Path, cfg, res, args) -> None:
+def _damping_plots(out: Path, cfg, res, args, labels=None) -> None:
     """Damping vs K_v at the optimum and the impulse response before/after (damping problems only)."""
     model = cfg.model
     if not model.piezo:
@@ -181,19 +181,8 @@ def _damping_plots(out: Path, cfg, res, args) -> None:
     init_values = {**dict(sp.fixed), **sp.as_dict(sp.initial)}
     kvs, xi, kv_status = damping_vs_kv(cfg.problem, opt_values)
     plot_damping_vs_kv(out / "damping_vs_kv.png", model, opt_values, kvs, xi, names=sp.names, status=kv_status,
-                       mode_labels=_mode_names(model, opt_values, np.shape(xi)[1]))
+                       mode_labels=labels)
     plot_impulse_before_after(out / "impulse_response.png", model, init_values, opt_values, names=sp.names)
-
-
-def _mode_names(model, values: dict, n_modes: int) -> list[str]:
-    """'flapwise', 'chordwise' … for the first ``n_modes`` closed-loop modes at ``values`` (labels at the design's
-    gains, :func:`jaxbeam.control.closed_loop.mode_labels`)."""
-    from jaxbeam.control.closed_loop import mode_labels
-    from jaxbeam.structure.assembled import assemble_structure
-
-    beam, layout, g = model.parts(values)
-    sys = assemble_structure(beam, layout, discretisation=model.discretisation)
-    return mode_labels(sys, g, n_modes, model=model.model)
 
 
 def _solver_text(model) -> str:

@@ -462,22 +462,38 @@ def closed_loop(
     return result
 
 
+@jax.jit
+def _modal_closed_loop(sys: AdaptiveSystem, g: Gains):
+    """(open-loop λ, Φ, the balanced closed-loop state matrix A_z) in one compiled program (for the numpy reports)."""
+    lam, Phi = generalized_eigh(sys.K, sys.M)
+    return lam, Phi, balanced_state_matrix(jnp.sqrt(lam), Phi.T @ sys.F, sys.c, g)
+
+
+def modal_report(sys: AdaptiveSystem, g: Gains, n_modes: int, model: str = "shearable"):
+    """(labels, all closed-loop eigenvalues (2N,), the first ``n_modes`` in :func:`select_modes` order) of a
+    concrete design, numpy, from one compiled eigen-analysis and one ``numpy.linalg.eig``: what a report prints
+    (:func:`mode_labels`; with :func:`real_poles_below`, the real poles the numbering skips)."""
+    spec = get_model(model)
+    N = sys.M.shape[0]
+    n_terms = N // len(spec.fields)
+    lam, Phi, A = (np.asarray(v) for v in _modal_closed_loop(sys, g))
+    masks = _field_group_masks(model, n_terms)
+    open_shares = np.einsum("gi,ir,ir->rg", masks, Phi, np.asarray(sys.M) @ Phi)
+    w, V = np.linalg.eig(A)
+    order = np.asarray(select_indices(jnp.asarray(w), n_modes))
+    weights = np.abs(V[:N, order]) ** 2 + np.abs(V[N:, order]) ** 2
+    shares = (weights / weights.sum(axis=0)).T @ open_shares  # (n_modes, groups)
+    labels = share_out_labels(cluster_ids(np.abs(w[order]), 1e-8), shares, spec.groups)
+    return labels, w, w[order]
+
+
 def mode_labels(sys: AdaptiveSystem, g: Gains, n_modes: int, model: str = "shearable") -> list[str]:
     """A label per selected closed-loop mode (:func:`select_modes` order): the field group (flapwise,
     chordwise, …) holding most of its energy, from the closed-loop eigenvector's open-loop modal content
     and the open-loop modes' kinetic-energy shares. Degenerate pairs are shared out as in
-    :meth:`~jaxbeam.dynamics.modes.Modes.labels` (one flapwise, one chordwise for the diamond). Numpy."""
-    spec = get_model(model)
-    N = sys.M.shape[0]
-    n_terms = N // len(spec.fields)
-    lam, Phi = (np.asarray(v) for v in generalized_eigh(sys.K, sys.M))
-    masks = _field_group_masks(model, n_terms)
-    open_shares = np.einsum("gi,ir,ir->rg", masks, Phi, np.asarray(sys.M) @ Phi)
-    w, V = np.linalg.eig(np.asarray(modal_state_matrix(sys, g)))
-    order = np.asarray(select_indices(jnp.asarray(w), n_modes))
-    weights = np.abs(V[:N, order]) ** 2 + np.abs(V[N:, order]) ** 2
-    shares = (weights / weights.sum(axis=0)).T @ open_shares  # (n_modes, groups)
-    return share_out_labels(cluster_ids(np.abs(w[order]), 1e-8), shares, spec.groups)
+    :meth:`~jaxbeam.dynamics.modes.Modes.labels` (one flapwise, one chordwise for the diamond). Numpy
+    (:func:`modal_report`)."""
+    return modal_report(sys, g, n_modes, model)[0]
 
 
 # --- reference problems: K_p → ∞ and divergence --------------------------------------------------------
@@ -658,7 +674,7 @@ def gain_sweep(
 __all__ = [
     "Gains", "gains", "check_gains", "AdaptiveSystem", "adaptive_system", "check_design",
     "balanced_state_matrix", "modal_state_matrix", "physical_state_matrix", "select_indices", "select_modes", "damping_factor", "ClosedLoop",
-    "REAL_TOLERANCE", "real_mask", "real_poles_below", "SensorSignWarning", "negative_coupling", "warn_negative_coupling",
+    "REAL_TOLERANCE", "real_mask", "real_poles_below", "modal_report", "SensorSignWarning", "negative_coupling", "warn_negative_coupling",
     "closed_loop", "closed_loop_of_system", "mode_labels", "clamped_tip_rotation_frequencies", "tip_flexibility",
     "divergence_gain", "SweepResult", "gain_sweep", "track_modes", "within_domain",
 ]
