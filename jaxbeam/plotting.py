@@ -167,6 +167,21 @@ def sampling_cutoff(t, samples_per_period: float = SAMPLES_PER_PERIOD) -> float:
     return 2.0 * np.pi / (samples_per_period * dt) if dt > 0 else np.inf
 
 
+def _jit_generalized_eigh():
+    """:func:`jaxbeam.linalg.generalized_eigh` compiled once (eagerly it dispatches dozens of small programs)."""
+    global _GEIGH
+    if _GEIGH is None:
+        import jax
+
+        from jaxbeam.linalg import generalized_eigh
+
+        _GEIGH = jax.jit(generalized_eigh)
+    return _GEIGH
+
+
+_GEIGH = None
+
+
 def modal_truncation(structure, response, cutoff: float, direction: str = "flap"):
     """(tip deflection (T,) m, tip rotation (T,) rad) of an impulse ``response``
     (:func:`jaxbeam.control.response.impulse_response` on ``structure``) carried by the open-loop modes below
@@ -175,9 +190,8 @@ def modal_truncation(structure, response, cutoff: float, direction: str = "flap"
     import jax.numpy as jnp
 
     from jaxbeam.control.response import tip_force_vector
-    from jaxbeam.linalg import generalized_eigh
 
-    lam, Phi = generalized_eigh(structure.K, structure.M)  # the open-loop modes of the response's state
+    lam, Phi = _jit_generalized_eigh()(structure.K, structure.M)  # the open-loop modes of the response's state
     Om = jnp.sqrt(lam)
     N = Om.shape[0]
     f = jnp.asarray(tip_force_vector(structure.model, structure.n_terms, direction))
