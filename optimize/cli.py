@@ -7,6 +7,7 @@ import argparse
 import dataclasses
 import json
 import sys
+import time
 from importlib import resources
 from pathlib import Path
 
@@ -23,78 +24,126 @@ def default_problem_path() -> Path:
 
 
 def run_optimize(args) -> int:
-    import time
+    from jaxbeam.io.toml import read_toml
 
-    from jaxbeam.provenance import provenance
-
-    from .config import check_workers, load_problem
-    from .drivers import minimize_optax, minimize_scipy
-    from .report import grid_objective, physical_objective, plot_convergence, plot_objective_map, write_report
+    from .config import check_scheduler, check_workers, load_problem
+    from .drivers import minimize_optax
+    from .engine import ChunkFailed, engine
+    from .outputs import prepare
 
     t_run = time.perf_counter()
     if args.json:  # stdout is the report's JSON alone; warnings stay on stderr
         args.quiet = True
     check_workers("--workers", args.workers, args.force)
+    scheduler = check_scheduler("--scheduler", args.scheduler) if args.scheduler else None
     path = Path(args.problem) if args.problem else default_problem_path()
     cfg = _with_overrides(load_problem(path), getattr(args, "solver", None), getattr(args, "theory", None))
     prob, drv = cfg.problem, cfg.driver
-    out = Path(args.out)
+    overrides = {"theory": getattr(args, "theory", None), "solver": getattr(args, "solver", None)}
+    run = prepare(args.out, command="optimize", spec_hash=spec_hash("optimize", read_toml(path), cfg.model,
+                                                                            overrides),
+                  spec_summary=str(path), resume=args.resume, overwrite=args.overwrite)
+    for note in run.notes:
+        _say(args, note)
+    if run.already_complete:
+        if args.json:
+            print((run.out / "report.json").read_text().strip())
+        return 0 if json.loads((run.out / "report.json").read_text()).get("success") else 1
     _say(args, f"problem: {path if args.problem else 'built-in default (' + str(path.name) + ')'}")
     _say(args, prob.describe())
     _say(args, f"variables: {', '.join(f'{v.name} in [{v.lower:g}, {v.upper:g}] {v.unit}' for v in prob.space.variables)}")
     _say(args, f"model: {cfg.model.model}, n_terms = {cfg.model.n_terms}, {cfg.model.theory} section" + (f", {_solver_text(cfg.model)}" if cfg.model.piezo else ""))
     kind, method = drv.method.split(":")
     verbose = not args.quiet
-    if kind == "scipy":
-        res = minimize_scipy(prob, method, maxiter=drv.steps, verbose=verbose)
-        entry = lambda r: {"x": r.x.tolist(), "objective": r.objective, "success": r.success,  # noqa: E731
-                           "iterations": r.iterations, "evaluations": r.evaluations, "wall_time_s": r.wall_time_s}
-        if drv.n_starts > 1:
-            # multi-start for scipy: the initial design, then Latin-hypercube starts; best feasible result kept
-            starts = [entry(res)]
-            for k, x0 in enumerate(prob.space.latin_hypercube(drv.n_starts - 1, seed=drv.seed)):
-                r = minimize_scipy(prob, method, x0=x0, maxiter=drv.steps)
-                starts.append(entry(r))
-                _say(args, f"  start {k + 2}/{drv.n_starts}: objective {r.physical(r.objective):.6g} at "
-                     f"{np.round(r.x, 5).tolist()}" + ("" if r.success else f" ({r.message})"))
-                if r.success and (not res.success or r.objective < res.objective):
-                    res = r
-            res.starts = starts
-    else:
-        res = minimize_optax(prob, method, n_starts=drv.n_starts, steps=drv.steps, learning_rate=drv.learning_rate,
-                             seed=drv.seed, verbose=verbose)
-    _say(args, res.summary())
+    try:
+        with engine(args.workers, scheduler) as eng:
+            if kind == "scipy":
+                res = _scipy_starts(args, prob, method, drv, eng, run, verbose)
+            else:
+                res = minimize_optax(prob, method, n_starts=drv.n_starts, steps=drv.steps,
+                                     learning_rate=drv.learning_rate, seed=drv.seed, verbose=verbose)
+            _say(args, res.summary())
+            grid = _grid_check(args, cfg, res, eng, verbose)
+    except KeyboardInterrupt:
+        saved = len(list(run.path("starts").glob("start_*.pkl"))) if run.path("starts").exists() else 0
+        print(f"jaxbeam: interrupted: {saved} of {drv.n_starts if kind == 'scipy' else 0} starts are saved in "
+              f"{run.path('starts')}; continue with `jaxbeam optimize{' ' + str(args.problem) if args.problem else ''}"
+              f" --out {args.out} --resume`", file=sys.stderr)
+        return 130
+    except ChunkFailed as err:
+        print(f"jaxbeam: error: optimize: {err}; finished starts are saved in {run.path('starts')} (rerun with "
+              "--resume)", file=sys.stderr)
+        return 1
+    return _finish_optimize(args, cfg, res, grid, run, path, t_run)
 
-    grid = None
-    if cfg.grid_levels is not None and not args.no_grid:
-        _say(args, f"brute-force grid {'x'.join(map(str, cfg.grid_levels))} for the check and the objective map …")
-        grid_stats: dict = {}
-        pts, axes, vals, viol, grid_status = grid_objective(prob, cfg.grid_levels, workers=args.workers,
-                                                            progress=verbose, stats=grid_stats)
-        feasible = viol <= prob.constraint_tol
-        masked = np.where(feasible, vals, np.inf)
-        k = int(np.argmin(masked))
-        steps = np.array([(a[1] - a[0]) if len(a) > 1 else 0.0 for a in axes])
-        within = bool(np.all(np.abs(res.x - pts[k]) <= steps + 1e-12)) and res.objective <= masked[k] + 1e-12
-        phys = lambda v: physical_objective(prob, v)[0]  # noqa: E731
-        summary = (
-            f"best feasible of {pts.shape[0]} grid points: objective {phys(masked[k]):.6g} at "
-            f"{np.round(pts[k], 6).tolist()}; gradient optimum {phys(res.objective):.6g} at {np.round(res.x, 6).tolist()}: "
-            + ("within one grid step and at least as good" if within else "NOT within one grid step of the grid optimum")
-        )
-        _say(args, summary)
-        grid = {"levels": list(cfg.grid_levels), "best_x": pts[k].tolist(), "best_objective": float(masked[k]),
-                "grid_step": steps.tolist(), "agrees": within, "summary": summary,
-                "compilations_per_chunk": grid_stats.get("compilations", {})}
+
+def _scipy_starts(args, prob, method, drv, eng, run, verbose):
+    """The scipy multi-start (:func:`optimize.multistart.run_starts`), each finished start saved in OUT.partial/starts."""
+    from .multistart import run_starts
+
+    def said(k, r):
+        if k > 0:
+            _say(args, f"  start {k + 1}/{drv.n_starts}: objective {r.physical(r.objective):.6g} at "
+                       f"{np.round(r.x, 5).tolist()}" + ("" if r.success else f" ({r.message})"))
+
+    stats: dict = {}
+    res = run_starts(prob, method, n_starts=drv.n_starts, seed=drv.seed, maxiter=drv.steps, engine=eng,
+                     folder=run.path("starts"), on_start=said, progress=verbose, stats=stats)
+    if stats.get("resumed"):
+        _say(args, f"resumed: {stats['resumed']} of {drv.n_starts} starts were already saved; ran {stats['computed']}")
+    return res
+
+
+def _grid_check(args, cfg, res, eng, verbose):
+    """The brute-force grid over the problem's variables (its best feasible point against the gradient optimum), or
+    ``None`` (no ``[grid]`` or ``--no-grid``)."""
+    from .report import grid_objective, physical_objective
+
+    prob = cfg.problem
+    if cfg.grid_levels is None or args.no_grid:
+        return None
+    _say(args, f"brute-force grid {'x'.join(map(str, cfg.grid_levels))} for the check and the objective map …")
+    grid_stats: dict = {}
+    pts, axes, vals, viol, grid_status = grid_objective(prob, cfg.grid_levels, engine=eng,
+                                                        progress=verbose, stats=grid_stats)
+    feasible = viol <= prob.constraint_tol
+    masked = np.where(feasible, vals, np.inf)
+    k = int(np.argmin(masked))
+    steps = np.array([(a[1] - a[0]) if len(a) > 1 else 0.0 for a in axes])
+    within = bool(np.all(np.abs(res.x - pts[k]) <= steps + 1e-12)) and res.objective <= masked[k] + 1e-12
+    phys = lambda v: physical_objective(prob, v)[0]  # noqa: E731
+    summary = (
+        f"best feasible of {pts.shape[0]} grid points: objective {phys(masked[k]):.6g} at "
+        f"{np.round(pts[k], 6).tolist()}; gradient optimum {phys(res.objective):.6g} at {np.round(res.x, 6).tolist()}: "
+        + ("within one grid step and at least as good" if within else "NOT within one grid step of the grid optimum")
+    )
+    _say(args, summary)
+    grid = {"levels": list(cfg.grid_levels), "best_x": pts[k].tolist(), "best_objective": float(masked[k]),
+            "grid_step": steps.tolist(), "agrees": within, "summary": summary,
+            "compilations_per_chunk": grid_stats.get("compilations", {}),
+            "_map": (axes, vals, viol, pts[k], grid_status)}
+    return grid
+
+
+def _finish_optimize(args, cfg, res, grid, run, path, t_run) -> int:
+    """The optimum's reports and plots, written into the staging folder and moved into --out at the end."""
+    from jaxbeam.provenance import provenance
+
+    from .report import plot_convergence, plot_objective_map, write_report
+
+    prob = cfg.problem
     notes = _optimum_closed_loop(cfg, res) if cfg.model.piezo else {}
     labels = notes.pop("mode_labels", None)
-    out.mkdir(parents=True, exist_ok=True)
+    work = run.work
+    grid_map = grid.pop("_map") if grid is not None else None
     if not args.no_plots:
-        plot_convergence(out / "convergence.png", res, prob)
-        if grid is not None:
-            plot_objective_map(out / "objective_map.png", prob, axes, vals, viol, res, pts[k], status=grid_status)
-        _damping_plots(out, cfg, res, args, labels)
-    optimum = write_optimum(out / "optimum.toml", cfg, res)
+        plot_convergence(work / "convergence.png", res, prob)
+        if grid_map is not None:
+            axes, vals, viol, best, grid_status = grid_map
+            plot_objective_map(work / "objective_map.png", prob, axes, vals, viol, res, best, status=grid_status)
+        _damping_plots(work, cfg, res, args, labels)
+    write_optimum(work / "optimum.toml", cfg, res)
+    optimum = run.final_path("optimum.toml")
     extra = {
         "problem_file": str(path),
         "optimum_file": str(optimum),
@@ -105,13 +154,17 @@ def run_optimize(args) -> int:
                                  **({"solver": cfg.model.solver} if cfg.model.piezo else {})),
     }
     extra.update(notes)
-    rep = write_report(out, prob, res, grid=grid, title="jaxbeam optimize", extra=extra)
+    rep = write_report(work, prob, res, grid=grid, title="jaxbeam optimize", extra=extra)
+    for f in run.path("starts").glob("start_*.pkl"):  # kept for --resume only; starts/*.json stay as the record
+        f.unlink()
+    out = run.finish()
     if args.json:
         print(json.dumps(rep, allow_nan=False))
     num = lambda v: "nan" if v is None else f"{v:.6g}"  # noqa: E731  (report.json writes NaN as null)
     _say(args, f"optimum: {json.dumps(rep['design'])}; objective {num(rep['objective'])} ({rep['sense']}), "
                f"initial {num(rep['initial_objective'])}")
-    _say(args, f"wrote {out / 'report.json'}, {out / 'report.md'}, {optimum}" + ("" if args.no_plots else " and plots"))
+    _say(args, f"wrote {out / 'report.json'}, {out / 'report.md'}, {optimum}" + ("" if args.no_plots else " and plots")
+         + (f" (previous run kept in {run.prev})" if run.prev is not None and run.prev.exists() else ""))
     if not res.success:  # said even with --quiet: the exit status alone is easy to miss
         state = "infeasible" if "infeasible" in res.message else "not successful"
         print(f"jaxbeam: warning: optimize: the result is {state} ({res.message}); exit status 1", file=sys.stderr)
@@ -195,8 +248,6 @@ def _solver_text(model) -> str:
 def _with_overrides(cfg, solver: str | None, theory: str | None = None):
     """``cfg`` with its model's closed-loop solver replaced by ``--solver`` and its section theory by ``--theory``
     (when given)."""
-    import dataclasses
-
     model = cfg.model
     if theory is not None and theory != model.theory:
         model = dataclasses.replace(model, theory=theory)
@@ -209,63 +260,164 @@ def _with_overrides(cfg, solver: str | None, theory: str | None = None):
     return dataclasses.replace(cfg, model=model)
 
 
+def spec_hash(kind: str, spec: dict, model, overrides: dict) -> str:
+    """SHA-256 (hex) of what decides a run's results: the file's content (``spec``, without its ``[run]`` table),
+    the text of the DESIGN.toml its model reads (when it reads one), the command-line overrides and the jaxbeam
+    version. Equal hashes: the same results, so a rerun may replace them and ``--resume`` may continue them."""
+    import hashlib
+
+    from jaxbeam.provenance import provenance
+
+    source = getattr(model, "source", None)
+    design_text = Path(source).read_text() if source and Path(str(source)).is_file() else None
+    payload = {"kind": kind, "spec": spec, "design_file": design_text, "overrides": overrides,
+               "jaxbeam": provenance("")["versions"]["jaxbeam"]}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+
+
+#: a sweep's CSV export is written when it is at most this large (estimated); bigger sweeps are read from the store
+CSV_MAX_BYTES = 2 * 2**30
+
+
 def run_sweep(args) -> int:
-    from .config import check_workers, load_sweep
-    from .sweep import SweepSpec, evaluate, save_csv, save_npz, track_modes
+    from jaxbeam.provenance import provenance
+
+    from .config import check_scheduler, check_workers, load_sweep
+    from .engine import ChunkFailed, engine
+    from .outputs import atomic_write_json, prepare
+    from .store import SweepStore, check_fits, csv_bytes_estimate, estimate_bytes, export_csv
+    from .sweep import SweepSpec, output_layout, run_to_store, track_modes
 
     if args.workers is not None:
         check_workers("--workers", args.workers, args.force)
+    scheduler = check_scheduler("--scheduler", args.scheduler) if args.scheduler else None
     # [run] workers is checked unless --workers replaces it
     cfg = _with_overrides(load_sweep(args.sweep, force=args.force or args.workers is not None),
                           getattr(args, "solver", None), getattr(args, "theory", None))
-    workers = args.workers or cfg.workers
+    run_cfg = cfg.run
+    scheduler = scheduler or run_cfg.scheduler
+    workers = args.workers or run_cfg.workers
     if args.json:  # stdout is sweep.json's object alone
         args.quiet = True
-    _say(args, f"sweep: {cfg.samples.shape[0]} designs over {', '.join(cfg.space.names)}; chunk {cfg.chunk}, {workers} worker(s)"
+    overrides = {"theory": getattr(args, "theory", None), "solver": getattr(args, "solver", None)}
+    digest = spec_hash("sweep", cfg.spec, cfg.model, overrides)
+    n = cfg.n_designs
+    run = prepare(args.out, command="sweep", spec_hash=digest, spec_summary=f"{args.sweep}, {n} designs",
+                  resume=args.resume, overwrite=args.overwrite)
+    for note in run.notes:
+        _say(args, note)
+    if run.already_complete:
+        meta = json.loads((run.out / "sweep.json").read_text())
+        if args.json:
+            print(json.dumps(meta, allow_nan=False))
+        return 0
+    where = f"Dask cluster at {scheduler}" if scheduler else (f"{workers} workers (local Dask cluster)" if workers > 1
+                                                             else "in this process")
+    _say(args, f"sweep: {n:,} designs over {', '.join(cfg.space.names)}; chunk {cfg.chunk}, {where}"
          + (f"; {_solver_text(cfg.model)}" if cfg.model.piezo else ""))
     keys = cfg.output_keys + (("mode_vectors",) if cfg.track and "mode_vectors" not in cfg.output_keys else ())
     spec = SweepSpec(cfg.model, cfg.space.names, keys, cfg.space.fixed, chunk=cfg.chunk)
+    layout = output_layout(spec)
+    widths = {k: (int(np.prod(v["shape"], dtype=np.int64)), np.dtype(v["dtype"]).itemsize) for k, v in layout.items()}
+    check_fits(run.work, estimate_bytes(n, len(cfg.space.names), widths), f"the sweep's {n:,} designs")
+    n_columns = len(cfg.space.names) + sum(w for k, (w, _) in widths.items() if k != "mode_vectors")
+    csv_size = csv_bytes_estimate(n, n_columns)
+    store_path = run.path("sweep.zarr")
+    if run.resumed and store_path.exists():
+        store = SweepStore.open(store_path)
+        if store.spec_hash != digest:
+            raise ValueError(f"{store_path} holds a different sweep (spec {str(store.spec_hash)[:12]}…); "
+                             "pass --overwrite to start again")
+        _say(args, f"resuming: {int(store.completed().sum())} of {store.n_chunks} chunks already in {store_path}")
+    else:
+        units = {v.name: v.unit for v in cfg.space.variables}
+        attrs = {"title": f"jaxbeam sweep of {cfg.source}", "spec": cfg.spec, "spec_hash": digest,
+                 "overrides": overrides, "sampler": cfg.sampler.describe(),
+                 "provenance": provenance("jaxbeam sweep", model=cfg.model.model, n_terms=cfg.model.n_terms,
+                                          theory=cfg.model.theory, design=cfg.model.source)}
+        store = SweepStore.create(
+            store_path, n_designs=n, chunk=cfg.chunk,
+            variables=[(v.name, units[v.name], f"design variable {v.name}") for v in cfg.space.variables],
+            outputs=layout, attrs=json.loads(json.dumps(attrs, default=str)),
+            grid_axes=cfg.axes if cfg.axes is not None else None)
     stats: dict = {}
-    res = evaluate(spec, cfg.samples, workers=workers, progress=not args.quiet, stats=stats)
-    from jaxbeam import status as design_status
-
-    status, reason = res.get("status"), res.get("invalid_reason")
-    if status is not None and not design_status.warn(status, reason):  # one warning line when any is not ok
-        _say(args, design_status.summary(status, reason))
-    if cfg.track and status is not None and np.any(status == design_status.INVALID):
-        cfg = dataclasses.replace(cfg, track=False)
-        print("jaxbeam: warning: mode tracking skipped: invalid designs (NaN mode vectors) break the chain",
-              file=sys.stderr)
+    t0 = time.perf_counter()
+    try:
+        with engine(workers, scheduler) as eng:
+            run_to_store(spec, cfg.sampler, store, engine=eng, progress=not args.quiet,
+                         chunk_timeout=run_cfg.chunk_timeout, retries=run_cfg.retries, stats=stats)
+    except KeyboardInterrupt:
+        done = int(store.completed().sum())
+        print(f"jaxbeam: interrupted: {done} of {store.n_chunks} chunks are saved in {store_path}; continue with "
+              f"`jaxbeam sweep {args.sweep} --out {args.out} --resume`", file=sys.stderr)
+        return 130
+    except ChunkFailed as err:
+        done = int(store.completed().sum())
+        print(f"jaxbeam: error: sweep: {err}; {done} of {store.n_chunks} chunks are saved in {store_path} "
+              "(rerun with --resume to compute the rest)", file=sys.stderr)
+        return 1
+    except OSError as err:
+        done = int(store.completed().sum())
+        print(f"jaxbeam: error: cannot write the sweep's results: {err.strerror or err}"
+              f"{' (' + str(err.filename) + ')' if err.filename else ''}; {done} of {store.n_chunks} chunks are "
+              f"saved in {store_path}; free space and rerun with --resume", file=sys.stderr)
+        return 2
+    wall = time.perf_counter() - t0
+    for r in stats.get("retried", []):
+        print(f"jaxbeam: note: sweep: chunk {r['chunk']} was computed again ({r['why']})", file=sys.stderr)
+    counts = store.status_counts() if "status" in layout else None
+    if counts is not None:
+        if counts.get("ok", 0) != n:
+            print(f"jaxbeam: warning: sweep: {', '.join(f'{v:,} {k}' for k, v in counts.items() if v)} of {n:,} "
+                  "designs (status column; invalid_reason says why)", file=sys.stderr)
+        else:
+            _say(args, f"all {n:,} designs ok")
+    files = {"store": str(run.final_path("sweep.zarr"))}
+    small = csv_size <= CSV_MAX_BYTES
     if cfg.track:
-        perm = track_modes(res["frequencies"], res["mode_vectors"])
-        res["frequencies"] = np.take_along_axis(res["frequencies"], perm, axis=1)
-        res["tracked_order"] = perm
-        _say(args, "modes tracked by eigenvector continuity (tracked_order holds the solver index of each branch)")
-    if "mode_vectors" not in cfg.output_keys:
-        res.pop("mode_vectors", None)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    save_csv(out / "sweep.csv", cfg.space.names, cfg.samples, res)
-    save_npz(out / "sweep.npz", cfg.space.names, cfg.samples, res)
+        ds = store.dataset().load()
+        if counts is not None and counts.get("invalid", 0):
+            print("jaxbeam: warning: mode tracking skipped: invalid designs (NaN mode vectors) break the chain",
+                  file=sys.stderr)
+        else:
+            perm = track_modes(ds["frequencies"].values, ds["mode_vectors"].values)
+            store.replace_output("frequencies", np.take_along_axis(ds["frequencies"].values, perm, axis=1))
+            store.add_output("tracked_order", perm, unit="-", dims=("mode",),
+                             long_name="solver index of each tracked branch (eigenvector continuity)")
+            _say(args, "modes tracked by eigenvector continuity (tracked_order holds the solver index of each branch)")
+        if "mode_vectors" not in cfg.output_keys:
+            store.drop_output("mode_vectors")
+    if small:
+        export_csv(store, run.path("sweep.csv"))
+        files["csv"] = str(run.final_path("sweep.csv"))
+    else:
+        _say(args, f"sweep.csv not written (~{csv_size / 2**30:.1f} GiB); read {files['store']} with xarray.open_zarr")
     if not args.no_plots and cfg.axes is not None and len(cfg.space.names) == 1:
         from .plots import plot_sweep_1d
 
-        plot_sweep_1d(out / "sweep.png", cfg.space.variables[0], cfg.samples[:, 0], res)
-    from jaxbeam.provenance import provenance
-
+        ds = store.dataset().load()
+        res = {k: ds[k].values for k in store.outputs if k != "mode_vectors"}
+        plot_sweep_1d(run.path("sweep.png"), cfg.space.variables[0], ds[cfg.space.names[0]].values, res)
+        files["plot"] = str(run.final_path("sweep.png"))
     meta = provenance("jaxbeam sweep", model=cfg.model.model, n_terms=cfg.model.n_terms, theory=cfg.model.theory,
                       design=cfg.model.source,
-                      sweep=str(args.sweep), designs=int(cfg.samples.shape[0]), variables=list(cfg.space.names),
+                      sweep=str(args.sweep), designs=n, variables=list(cfg.space.names),
                       units=[v.unit for v in cfg.space.variables], fixed=dict(cfg.space.fixed),
-                      outputs=list(cfg.output_keys), workers=workers, chunk=cfg.chunk,
+                      outputs=list(cfg.output_keys), workers=workers, scheduler=scheduler, chunk=cfg.chunk,
+                      spec_hash=digest,
                       **({"solver": cfg.model.solver_choice.as_table()} if cfg.model.piezo else {}),
-                      compilations_per_chunk=stats.get("compilations", {}),
-                      **({"status_counts": design_status.counts(status)} if status is not None else {}))
-    meta["files"] = {"csv": str(out / "sweep.csv"), "npz": str(out / "sweep.npz")}
-    (out / "sweep.json").write_text(json.dumps(meta, indent=2, allow_nan=False))
+                      chunks={"total": store.n_chunks, "computed_this_run": stats.get("computed", 0),
+                              "resumed": stats.get("resumed", 0), "retried": stats.get("retried", [])},
+                      wall_time_s=wall, compilations_per_chunk=stats.get("compilations", {}),
+                      **({"status_counts": counts} if counts is not None else {}))
+    meta["files"] = files
+    store.consolidate()
+    atomic_write_json(run.path("sweep.json"), meta)
+    run.finish()
     if args.json:
         print(json.dumps(meta, allow_nan=False))
-    _say(args, f"wrote {out / 'sweep.csv'}, {out / 'sweep.npz'} and {out / 'sweep.json'}")
+    _say(args, f"wrote {', '.join(files.values())} and {run.out / 'sweep.json'}"
+         + (f" (previous run kept in {run.prev})" if run.prev is not None and run.prev.exists() else ""))
     return 0
 
 
@@ -307,7 +459,16 @@ def register(sub) -> None:
     )
     p.add_argument("problem", nargs="?", help="PROBLEM.toml (default: the built-in diamond-wing damping problem)")
     p.add_argument("--out", default="results", help="output folder (default results/)")
-    p.add_argument("--workers", type=WORKERS, default=1, help="worker processes for the brute-force grid (default 1)")
+    p.add_argument("--workers", type=WORKERS, default=1,
+                   help="worker processes for the scipy starts and the brute-force grid (default 1: in this process; "
+                        "more: a local Dask cluster)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the starts and the grid on an existing Dask cluster (e.g. tcp://10.0.0.5:8786)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted run in OUT.partial/ (finished starts are kept; refused if the problem "
+                        "changed)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace results of a different problem in --out (the old ones are kept as OUT.prev/)")
     p.add_argument("--force", action="store_true", help="allow --workers above the CPU core count")
     p.add_argument("--no-grid", action="store_true", help="skip the brute-force grid check and map")
     add_theory_arg(p)
@@ -318,10 +479,20 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print report.json's object on stdout (implies --quiet)")
     p.set_defaults(func=run_optimize)
 
-    p = sub.add_parser("sweep", help="batched design sweep (grid or Latin hypercube) to CSV/NPZ")
+    p = sub.add_parser("sweep", help="batched design sweep (grid or Latin hypercube) to a Zarr store and CSV",
+                       epilog="exit status: 0 done (or already complete with --resume), 1 a chunk failed after its "
+                              "retries, 2 bad input or an output that cannot be written, 130 interrupted (every "
+                              "finished chunk is kept: continue with --resume)")
     p.add_argument("sweep", help="SWEEP.toml")
-    p.add_argument("--out", default="results", help="output folder (default results/)")
-    p.add_argument("--workers", type=WORKERS, default=None, help="override [run] workers")
+    p.add_argument("--out", default="results-sweep", help="output folder (default results-sweep/)")
+    p.add_argument("--workers", type=WORKERS, default=None,
+                   help="override [run] workers (1: in this process; more: a local Dask cluster)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask cluster (e.g. tcp://10.0.0.5:8786; overrides [run] scheduler)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in OUT.partial/ (refused if "
+                                                        "the sweep file changed)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace results of a different sweep in --out (the old ones are kept as OUT.prev/)")
     add_theory_arg(p)
     p.add_argument("--force", action="store_true", help="allow workers above the CPU core count (each is a ~500 MB "
                                                         "JAX process)")

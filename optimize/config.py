@@ -54,8 +54,11 @@ SWEEP.toml::
     n = 1000                     # lhs sample count
     seed = 0
     [run]
-    chunk = 1024                 # designs per compiled batch (fixed: no recompilation)
-    workers = 1                  # worker processes (2 uses both cores here)
+    chunk = 1024                 # designs per compiled batch (fixed: no recompilation; the store's chunk)
+    workers = 1                  # worker processes (1: in this process; 2 uses both cores here, on Dask)
+    # scheduler = "tcp://10.0.0.5:8786"   # an existing Dask cluster instead of local workers
+    # chunk_timeout = 600.0      # s: a chunk running longer on a worker is hung: cancelled and retried
+    # retries = 3                # times a lost or hung chunk is submitted again before it is reported
     [output]
     keys = ["frequencies"]       # model outputs to keep
     track = false                # 1-D grid only: order modes by eigenvector continuity (veering/crossing)
@@ -94,6 +97,7 @@ from jaxbeam.structure.galerkin import MODELS
 from . import objectives as obj
 from .drivers import Problem
 from .model import WingModel
+from .sampling import GridSampler, LatinHypercubeSampler
 from .space import DesignSpace, Variable, check_sample_count
 
 #: domains of the driver's and objective's numbers
@@ -457,17 +461,59 @@ def load_problem(path) -> ProblemConfig:
 # --- SWEEP.toml ----------------------------------------------------------------------------------------------
 
 
+#: most designs one sweep may hold (its samples are drawn per chunk and its results streamed to disk, so the
+#: practical limit is the disk: checked against the store's size estimate before the sweep starts)
+MAX_SWEEP_DESIGNS = 10**12
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """``[run]`` of a SWEEP.toml: how a sweep runs, not what it computes (so not part of its spec hash).
+
+    ``chunk``: designs per compiled batch (part of the spec: the store is written per chunk); ``workers``: local
+    worker processes (1: in this process); ``scheduler``: address of an existing Dask cluster (``"tcp://…"``);
+    ``chunk_timeout`` (s): a chunk running longer on a worker is called hung, cancelled and retried;
+    ``retries``: times a lost or hung chunk is submitted again before the sweep reports it."""
+
+    chunk: int = 1024
+    workers: int = 1
+    scheduler: str | None = None
+    chunk_timeout: float = 600.0
+    retries: int = 3
+
+
 @dataclasses.dataclass(frozen=True)
 class SweepConfig:
+    """A validated SWEEP.toml: the model, the space, the sampler (:mod:`optimize.sampling`: samples are drawn per
+    chunk), the grid axes (grid sweeps), how it runs and what it keeps; ``spec`` is the file's content that decides
+    the results (everything but the run settings), for the spec hash."""
+
     model: WingModel
     space: DesignSpace
-    samples: np.ndarray
+    sampler: object
     axes: list | None
-    chunk: int
-    workers: int
+    run: RunConfig
     output_keys: tuple[str, ...]
     source: str
     track: bool = False
+    spec: dict = dataclasses.field(default_factory=dict, compare=False)
+
+    @property
+    def chunk(self) -> int:
+        return self.run.chunk
+
+    @property
+    def workers(self) -> int:
+        return self.run.workers
+
+    @property
+    def n_designs(self) -> int:
+        return self.sampler.n
+
+    @property
+    def samples(self) -> np.ndarray:
+        """Every sample at once (small sweeps and tests only; a sweep itself draws them per chunk)."""
+        return self.sampler.samples()
 
 
 def parse_sweep(data: dict, source: str = "<dict>", base_dir: Path | None = None, force: bool = False) -> SweepConfig:
@@ -483,16 +529,14 @@ def parse_sweep(data: dict, source: str = "<dict>", base_dir: Path | None = None
         method = s.get("method", "grid")
         if method == "grid":
             levels = [integer(f"variables.{v.name}", "levels", spec.get("levels", 11)) for v, spec in parsed]
-            _grid_size("[variables]", levels)
+            _sweep_size("[variables] levels = " + " x ".join(map(str, levels)), math.prod(levels))
         elif method == "lhs":
             n = integer("sampling", "n", s.get("n", 1000))
-            check_sample_count(n, f"[sampling] n = {n}")
+            _sweep_size(f"[sampling] n = {n}", n)
             seed = integer("sampling", "seed", s.get("seed", 0), 0)
         else:
             raise ValueError(f"[sampling] method = {method!r} must be 'grid' or 'lhs'")
-        r = check_keys("run", data.get("run", {}), (), ("chunk", "workers"))
-        chunk = integer("run", "chunk", r.get("chunk", 1024))
-        workers = check_workers("[run] workers", integer("run", "workers", r.get("workers", 1)), force)
+        run = parse_run(data.get("run", {}), force)
         o = check_keys("output", data.get("output", {}), (), ("keys", "track"))
         keys = o.get("keys", ["frequencies"])
         track = o.get("track", False)
@@ -511,10 +555,44 @@ def parse_sweep(data: dict, source: str = "<dict>", base_dir: Path | None = None
         space = DesignSpace.create([v for v, _ in parsed], fixed)
         axes = None
         if method == "grid":
-            samples, axes = space.grid(levels)
+            sampler = GridSampler.from_space(space, levels)
+            axes = [np.asarray(a) for a in sampler.axes]
         else:
-            samples = space.latin_hypercube(n, seed)
-    return SweepConfig(model, space, samples, axes, chunk, workers, tuple(keys), source, track)
+            sampler = LatinHypercubeSampler(tuple(map(float, space.lower)), tuple(map(float, space.upper)), n, seed)
+    spec = {k: v for k, v in data.items() if k != "run"}
+    spec["chunk"] = run.chunk
+    return SweepConfig(model, space, sampler, axes, run, tuple(keys), source, track, spec)
+
+
+def _sweep_size(what: str, n: int) -> int:
+    """A sweep's design count: >= 1 and <= :data:`MAX_SWEEP_DESIGNS` (its size on disk is checked when it starts)."""
+    if n < 1:
+        raise ValueError(f"{what}: {n} designs; need at least 1")
+    if n > MAX_SWEEP_DESIGNS:
+        raise ValueError(f"{what}: {n:,} designs exceed MAX_SWEEP_DESIGNS = {MAX_SWEEP_DESIGNS:,}")
+    return n
+
+
+def parse_run(t: dict, force: bool = False) -> RunConfig:
+    """``[run]``: ``chunk`` >= 1, ``workers`` >= 1 (<= the CPU cores unless ``force``), ``scheduler`` a
+    ``tcp://``/``tls://``/``inproc://``/``ucx://`` address, ``chunk_timeout`` > 0 s, ``retries`` >= 0."""
+    r = check_keys("run", t, (), ("chunk", "workers", "scheduler", "chunk_timeout", "retries"))
+    chunk = integer("run", "chunk", r.get("chunk", 1024))
+    workers = check_workers("[run] workers", integer("run", "workers", r.get("workers", 1)), force)
+    scheduler = r.get("scheduler")
+    if scheduler is not None:
+        scheduler = check_scheduler("[run] scheduler", scheduler)
+    timeout = _in("run", "chunk_timeout", r.get("chunk_timeout", 600.0), _POSITIVE, "s")
+    retries = integer("run", "retries", r.get("retries", 3), 0)
+    return RunConfig(chunk, workers, scheduler, timeout, retries)
+
+
+def check_scheduler(what: str, address) -> str:
+    """A Dask scheduler address (``tcp://host:port``, ``tls://…``, ``ucx://…``, ``inproc://…``), else ``ValueError``."""
+    if not isinstance(address, str) or "://" not in address or address.split("://", 1)[0] not in (
+            "tcp", "tls", "ucx", "inproc") or not address.split("://", 1)[1]:
+        raise ValueError(f"{what} = {address!r} must be a Dask scheduler address such as 'tcp://10.0.0.5:8786'")
+    return address
 
 
 def load_sweep(path, force: bool = False) -> SweepConfig:

@@ -44,13 +44,15 @@ def grid_spec(problem: Problem):
     return SweepSpec(GridObjective(problem), sp.names, keys, tuple(sp.fixed), chunk=GRID_CHUNK)
 
 
-def grid_objective(problem: Problem, levels, workers: int = 1, progress: bool = False, stats: dict | None = None):
+def grid_objective(problem: Problem, levels, workers: int = 1, progress: bool = False, stats: dict | None = None,
+                   engine=None):
     """Brute-force map: (points, axes, objective, constraint violation, status) on a full-factorial grid of the
-    design space (status: :mod:`jaxbeam.status` codes, zeros for a model without one)."""
+    design space (status: :mod:`jaxbeam.status` codes, zeros for a model without one); ``engine`` or ``workers``:
+    where the chunks run (:func:`optimize.sweep.evaluate`)."""
     from .sweep import evaluate
 
     pts, axes = problem.space.grid(levels)
-    out = evaluate(grid_spec(problem), pts, workers=workers, progress=progress, stats=stats)
+    out = evaluate(grid_spec(problem), pts, workers=workers, engine=engine, progress=progress, stats=stats)
     return pts, axes, out["objective"], out["violation"], out.get("status", np.zeros(len(pts), int))
 
 

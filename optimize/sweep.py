@@ -25,19 +25,15 @@ Why this shape (docs/theory.md §8):
 
 from __future__ import annotations
 
-import csv
+import contextlib
 import dataclasses
-import os
 import sys
-import time
 from collections.abc import Callable
 from functools import lru_cache
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-
-from jaxbeam import status as design_status
 
 from .callables import as_value
 
@@ -111,20 +107,75 @@ def _evaluate_chunk(spec: SweepSpec, x: np.ndarray) -> dict[str, np.ndarray]:
     return {k: np.asarray(v)[:n] for k, v in out.items()}
 
 
-class _Progress:
-    def __init__(self, total: int, enabled: bool):
-        self.total, self.enabled, self.done, self.t0, self.last = total, enabled, 0, time.perf_counter(), 0.0
+#: (unit, long name) of each output a sweep can keep, for the store's attributes and the CSV's ``# units:`` line
+OUTPUT_DESCRIPTIONS = {
+    "frequencies": ("rad/s", "natural frequency (undamped, open loop)"),
+    "damping": ("-", "damping factor of the closed-loop mode"),
+    "damped_frequencies": ("rad/s", "damped frequency of the closed-loop mode"),
+    "max_real_part": ("1/s", "largest real part of the closed-loop eigenvalues"),
+    "mass": ("kg", "structural mass of the wing"),
+    "tip_twist": ("rad", "static tip twist under [model] tip_load"),
+    "mode_vectors": ("-", "mode shape (Galerkin coordinates, mass-normalised)"),
+    "objective": ("-", "objective as the driver minimises it"),
+    "violation": ("-", "largest constraint violation max(g, 0)"),
+    "status": ("-", "design status: 0 ok, 1 unstable, 2 invalid (jaxbeam.status)"),
+    "invalid_reason": ("-", "bits of the reasons a design is invalid (jaxbeam.status.REASONS)"),
+}
 
-    def update(self, n: int):
-        self.done += n
-        now = time.perf_counter()
-        if self.enabled and (now - self.last > 0.5 or self.done == self.total):
-            rate = self.done / max(now - self.t0, 1e-9)
-            bar = "#" * int(30 * self.done / self.total)
-            print(f"\rsweep [{bar:<30}] {self.done}/{self.total} designs, {rate:,.0f}/s", end="", file=sys.stderr, flush=True)
-            self.last = now
-            if self.done == self.total:
-                print(file=sys.stderr)
+
+def output_layout(spec: SweepSpec) -> dict[str, dict]:
+    """Shape, dtype, unit, long name and tail dimension names of every output a chunk of ``spec`` returns, from
+    ``jax.eval_shape`` of its compiled function (traced, not run: the layout of the sweep's store)."""
+    f, _ = _batched(spec)
+    shapes = f.eval_shape(jax.ShapeDtypeStruct((spec.chunk, len(spec.variables)), jnp.float64))
+    layout = {}
+    for k, sds in shapes.items():
+        tail = tuple(sds.shape[1:])
+        dims = {0: (), 1: ("mode",), 2: ("dof", "mode")}.get(len(tail))
+        if dims is None:
+            raise ValueError(f"output {k!r} has {len(tail)} dimensions per design; a sweep keeps at most 2")
+        unit, long_name = OUTPUT_DESCRIPTIONS.get(k, ("-", k))
+        dtype = "int8" if k == "status" else ("int32" if k == "invalid_reason" else np.dtype(sds.dtype).name)
+        layout[k] = {"shape": tail, "dtype": dtype, "unit": unit, "long_name": long_name, "dims": dims}
+    return layout
+
+
+def progress_bar(total: int, *, enabled: bool, initial: int = 0, desc: str = "sweep", unit: str = "design"):
+    """A tqdm bar on stderr (designs done, designs/s, ETA), off when ``enabled`` is false or stderr is not a
+    terminal (``disable=None``), so logs and pipes stay clean."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, desc=desc, unit=unit, unit_scale=True, dynamic_ncols=True,
+                disable=None if enabled else True, file=sys.stderr, smoothing=0.1)
+
+
+def _who() -> str:
+    """The worker evaluating a chunk: its Dask worker name, or ``"main"`` in the caller's process."""
+    try:
+        from distributed import get_worker
+
+        return f"worker {get_worker().name}"
+    except (ImportError, ValueError):
+        return "main"
+
+
+def evaluate_task(spec: SweepSpec, source, start: int, stop: int):
+    """One chunk, where an engine runs it (:mod:`optimize.engine`): designs ``start:stop`` of ``source``, a sampler
+    (:mod:`optimize.sampling`: the samples are drawn here, on the worker) or the chunk's own (m, d) samples.
+    Returns (samples, outputs, functions compiled while evaluating it, the worker's name)."""
+    x = source.chunk(start, stop) if hasattr(source, "chunk") else np.asarray(source, np.float64)
+    before = compilations()
+    out = _evaluate_chunk(spec, x)
+    return x, out, compilations() - before, _who()
+
+
+def _check_samples(spec: SweepSpec, x: np.ndarray) -> None:
+    if x.ndim != 2 or x.shape[1] != len(spec.variables):
+        raise ValueError(f"samples have shape {x.shape}; expected (N, {len(spec.variables)}) for {spec.variables}")
+    if x.shape[0] == 0:
+        raise ValueError("samples are empty")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("samples contain NaN or inf")
 
 
 def evaluate(
@@ -132,166 +183,122 @@ def evaluate(
     samples: np.ndarray,
     *,
     workers: int = 1,
+    engine=None,
     devices: str | None = None,
     progress: bool = False,
-    timeout: float | None = None,
+    chunk_timeout: float | None = None,
+    retries: int | None = None,
     stats: dict | None = None,
 ) -> dict[str, np.ndarray]:
-    """Evaluate ``samples`` (N, len(variables)) in chunks; returns output key → (N, …) numpy arrays.
+    """Evaluate ``samples`` (N, len(variables)) in chunks; returns output key → (N, …) numpy arrays, in memory
+    (for sweeps too large for memory, stream to a store: :func:`run_to_store`).
 
-    ``workers`` > 1 spreads chunks over that many ``spawn``-ed processes (each with ``PJRT_NPROC=1``,
-    ``OPENBLAS_NUM_THREADS=1``); ``timeout`` (s) bounds the wait for each chunk. ``devices="all"`` shards
-    each chunk over every JAX device (accelerator hosts). ``stats``, a dict, receives ``chunks`` (how many)
-    and ``compilations``: per process that evaluated chunks (``"main"`` or ``"worker 0"``, …), the number of
-    functions compiled while evaluating each of its chunks, in order (after the first chunk: zeros).
+    ``engine`` (:func:`optimize.engine.engine`) runs the chunks: in this process, or as Dask tasks (a notebook
+    keeps one open so its workers stay warm); without one, ``workers`` > 1 starts a local Dask cluster for this
+    call (each worker one process with ``PJRT_NPROC=1`` and one BLAS thread) and shuts it down after.
+    ``chunk_timeout`` (s) and ``retries``: see :meth:`optimize.engine.DaskEngine.map`. ``devices="all"`` shards
+    each chunk over every JAX device (accelerator hosts). ``stats``, a dict, receives ``chunks`` (how many),
+    ``retried`` (chunks submitted again, and why) and ``compilations``: per process that evaluated chunks
+    (``"main"`` or ``"worker 0"``, …), the number of functions compiled while evaluating each of its chunks, in
+    order (after the first chunk: zeros).
     """
+    from .engine import DEFAULT_CHUNK_TIMEOUT, DEFAULT_RETRIES
+    from .engine import engine as open_engine
+
     x = np.asarray(samples, np.float64)
-    if x.ndim != 2 or x.shape[1] != len(spec.variables):
-        raise ValueError(f"samples have shape {x.shape}; expected (N, {len(spec.variables)}) for {spec.variables}")
-    if x.shape[0] == 0:
-        raise ValueError("samples are empty")
-    if not np.all(np.isfinite(x)):
-        raise ValueError("samples contain NaN or inf")
+    _check_samples(spec, x)
     if workers < 1:
         raise ValueError(f"workers={workers!r} must be >= 1")
-    starts = range(0, x.shape[0], spec.chunk)
-    prog = _Progress(x.shape[0], progress)
-    parts: list[dict[str, np.ndarray]] = []
+    n = x.shape[0]
     if devices == "all":
-        nd = jax.device_count()
-        sspec = dataclasses.replace(spec, chunk=int(np.ceil(spec.chunk / nd) * nd))
-        f, sharding = _batched(sspec, sharded=True)
+        return _evaluate_sharded(spec, x, progress, stats)
+    results: dict[str, np.ndarray] = {}
+    counts: dict[str, list[int]] = {}
+    run_stats: dict = {}
+    bar = progress_bar(n, enabled=progress)
+
+    def keep(i, reply):
+        xc, out, n_compiled, who = reply
+        s = i * spec.chunk
+        for k, v in out.items():
+            if k not in results:
+                results[k] = np.empty((n, *v.shape[1:]), v.dtype)
+            results[k][s : s + v.shape[0]] = v
+        counts.setdefault(who, []).append(n_compiled)
+        bar.update(xc.shape[0])
+
+    items = ((i, (spec, x[s : s + spec.chunk], s, min(s + spec.chunk, n))) for i, s in enumerate(range(0, n, spec.chunk)))
+    ctx = contextlib.nullcontext(engine) if engine is not None else open_engine(workers)
+    try:
+        with ctx as eng:
+            eng.map(evaluate_task, items, keep, chunk_timeout=chunk_timeout or DEFAULT_CHUNK_TIMEOUT,
+                    retries=DEFAULT_RETRIES if retries is None else retries, stats=run_stats)
+    finally:
+        bar.close()
+    if stats is not None:
+        stats.update(chunks=run_stats.get("computed", 0), compilations=counts, retried=run_stats.get("retried", []))
+    return results
+
+
+def _evaluate_sharded(spec: SweepSpec, x: np.ndarray, progress: bool, stats: dict | None) -> dict[str, np.ndarray]:
+    """Each chunk's batch axis sharded over every JAX device (``devices="all"``; chunk rounded up to a multiple of
+    the device count)."""
+    nd = jax.device_count()
+    sspec = dataclasses.replace(spec, chunk=int(np.ceil(spec.chunk / nd) * nd))
+    f, sharding = _batched(sspec, sharded=True)
+    parts = []
+    with progress_bar(x.shape[0], enabled=progress) as bar:
         for s in range(0, x.shape[0], sspec.chunk):
             xc = x[s : s + sspec.chunk]
             n = xc.shape[0]
             pad = np.concatenate([xc, np.repeat(xc[-1:], sspec.chunk - n, axis=0)]) if n < sspec.chunk else xc
             out = f(jax.device_put(jnp.asarray(pad), sharding))
             parts.append({k: np.asarray(v)[:n] for k, v in out.items()})
-            prog.update(n)
-    elif workers == 1:
-        per_chunk = []
-        for s in starts:
-            before = compilations()
-            parts.append(_evaluate_chunk(spec, x[s : s + spec.chunk]))
-            per_chunk.append(compilations() - before)
-            prog.update(parts[-1][spec.output_keys[0]].shape[0])
-        counts = {"main": per_chunk}
-    else:
-        chunks = [x[s : s + spec.chunk] for s in starts]
-        counts = {}
-        for out, (who, n_compiled) in _run_workers(spec, chunks, workers, timeout):
-            parts.append(out)
-            counts.setdefault(f"worker {who}", []).append(n_compiled)
-            prog.update(out[spec.output_keys[0]].shape[0])
+            bar.update(n)
     if stats is not None:
-        stats.update(chunks=len(parts), compilations=counts if devices != "all" else {})
+        stats.update(chunks=len(parts), compilations={}, retried=[])
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
-def _run_workers(spec: SweepSpec, chunks: list[np.ndarray], workers: int, timeout: float | None):
-    """Evaluate chunks on ``workers`` ``python -m optimize._worker`` processes; yields (result, (worker
-    index, compilations during that chunk)) in chunk order.
+def run_to_store(spec: SweepSpec, sampler, store, *, engine, progress: bool = False,
+                 chunk_timeout: float | None = None, retries: int | None = None, stats: dict | None = None) -> None:
+    """Evaluate every chunk of ``sampler`` (:mod:`optimize.sampling`) that ``store`` (:class:`optimize.store.SweepStore`)
+    does not hold yet, on ``engine``, writing each chunk to the store as it arrives (samples drawn on the worker;
+    memory: a few chunks, whatever the sweep's size). A finished chunk is on disk before the next is handed over,
+    so an interrupted sweep resumes from the store's completion markers.
 
-    Each worker gets whole chunks round-robin from a shared queue; a worker that exceeds ``timeout`` (s)
-    on one chunk is killed and ``TimeoutError`` raised, so a sweep can never hang.
-    """
-    import subprocess
-    import threading
+    ``stats`` receives ``computed`` (chunks computed in this call, their indices in ``computed_chunks``),
+    ``resumed`` (chunks the store already held), ``retried`` and ``compilations`` (as :func:`evaluate`); it is
+    filled also when the call is interrupted."""
+    from .engine import DEFAULT_CHUNK_TIMEOUT, DEFAULT_RETRIES
 
-    from ._worker import read_message, write_message
+    if store.chunk != spec.chunk or store.n_designs != sampler.n:
+        raise ValueError(f"the store holds {store.n_designs} designs in chunks of {store.chunk}; the sweep has "
+                         f"{sampler.n} in chunks of {spec.chunk}")
+    missing = store.missing_chunks()
+    counts: dict[str, list[int]] = {}
+    done_chunks: list[int] = []
+    run_stats: dict = {}
+    already = sampler.n - sum(min(spec.chunk, sampler.n - i * spec.chunk) for i in missing)
+    bar = progress_bar(sampler.n, enabled=progress, initial=already)
 
-    env = dict(os.environ, PJRT_NPROC="1", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    procs = [
-        subprocess.Popen([sys.executable, "-m", "optimize._worker"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
-        for _ in range(min(workers, len(chunks)))
-    ]
-    results: list = [None] * len(chunks)
-    next_index = [0]
-    lock = threading.Lock()
+    def write(i, reply):
+        x, out, n_compiled, who = reply
+        store.write_chunk(i, x, out)
+        done_chunks.append(i)
+        counts.setdefault(who, []).append(n_compiled)
+        bar.update(x.shape[0])
 
-    def serve(k, proc):
-        while True:
-            with lock:
-                i = next_index[0]
-                next_index[0] += 1
-            if i >= len(chunks):
-                return
-            write_message(proc.stdin, (spec, chunks[i]))
-            msg = read_message(proc.stdout)
-            if msg is None:
-                msg = ("error", f"worker exited with code {proc.poll()}", 0)
-            results[i] = (*msg, k)
-
-    threads = [threading.Thread(target=serve, args=(k, p), daemon=True) for k, p in enumerate(procs)]
+    items = ((i, (spec, sampler, *store.chunk_bounds(i))) for i in missing)
     try:
-        for t in threads:
-            t.start()
-        deadline = None if timeout is None else time.monotonic() + timeout * (len(chunks) / len(procs) + 1)
-        for i in range(len(chunks)):
-            while results[i] is None:
-                if deadline is not None and time.monotonic() > deadline:
-                    raise TimeoutError(f"sweep workers did not finish within {timeout} s per chunk")
-                if not any(t.is_alive() for t in threads) and results[i] is None:
-                    raise RuntimeError("sweep workers stopped before finishing")
-                time.sleep(0.01)
-            status, payload, n_compiled, who = results[i]
-            if status != "ok":
-                raise RuntimeError(f"sweep worker failed on chunk {i}: {payload}")
-            results[i] = ("done", None)
-            yield payload, (who, n_compiled)
+        engine.map(evaluate_task, items, write, chunk_timeout=chunk_timeout or DEFAULT_CHUNK_TIMEOUT,
+                   retries=DEFAULT_RETRIES if retries is None else retries, stats=run_stats)
     finally:
-        for p in procs:
-            try:
-                p.stdin.close()
-            except OSError:
-                pass
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-
-
-# --- output --------------------------------------------------------------------------------------------
-
-
-def _columns(variables, samples, results):
-    cols = {n: samples[:, i] for i, n in enumerate(variables)}
-    for k, v in results.items():
-        v = np.asarray(v)
-        if v.ndim == 1:
-            cols[k] = v
-        else:
-            flat = v.reshape(v.shape[0], -1)
-            for j in range(flat.shape[1]):
-                cols[f"{k}_{j + 1}"] = flat[:, j]
-    return cols
-
-
-def save_csv(path, variables, samples, results) -> None:
-    """One row per design: the variables, then every output (vector outputs as ``key_1``, ``key_2``…);
-    ``status`` as its name (``ok``/``unstable``/``invalid``), ``invalid_reason`` as its integer bits."""
-    cols = _columns(variables, np.asarray(samples), results)
-    if "status" in cols:  # right after the variables: the first thing to read about a row
-        front = list(variables) + [k for k in STATUS_KEYS if k in cols]
-        cols = {k: cols[k] for k in front + [k for k in cols if k not in front]}
-        cols["status"] = design_status.names(cols["status"])
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for row in zip(*cols.values()):
-            w.writerow([_cell(k, v) for k, v in zip(cols, row)])
-
-
-def _cell(key: str, value) -> str:
-    """One CSV cell: numbers as repr (round-trip exact), the status name as is, the reason bits as an integer."""
-    if key == "status":
-        return str(value)
-    return str(int(value)) if key == "invalid_reason" else repr(float(value))
-
-
-def save_npz(path, variables, samples, results) -> None:
-    np.savez(path, variables=np.array(variables), samples=np.asarray(samples), **{k: np.asarray(v) for k, v in results.items()})
+        bar.close()
+        if stats is not None:
+            stats.update(computed=len(done_chunks), computed_chunks=sorted(done_chunks),
+                         resumed=store.n_chunks - len(missing), retried=run_stats.get("retried", []),
+                         compilations=counts)
 
 
 # --- mode tracking along a 1-D sweep -------------------------------------------------------------------

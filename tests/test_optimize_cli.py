@@ -36,15 +36,23 @@ def test_sweep_file_end_to_end(tmp_path, capsys):
     meta = json.loads(capsys.readouterr().out)  # --json: stdout is sweep.json's object alone
     assert meta == json.loads((tmp_path / "sweep.json").read_text())
     assert meta["status_counts"] == {"ok": 91, "unstable": 0, "invalid": 0} and meta["designs"] == 91
-    z = np.load(tmp_path / "sweep.npz")
-    assert z["samples"].shape == (91, 1) and z["frequencies"].shape == (91, 4)
+    import xarray as xr
+
+    z = xr.open_zarr(tmp_path / "sweep.zarr")
+    assert z["ply_angle"].shape == (91,) and z["frequencies"].dims == ("design", "mode")
+    assert z["frequencies"].shape == (91, 4) and z["frequencies"].attrs["units"] == "rad/s"
+    assert z.attrs["spec_hash"] == meta["spec_hash"] and z["chunk_completed"].values.all()
     # the diamond's flap and chord frequencies coincide at every angle
-    np.testing.assert_allclose(z["frequencies"][:, 0], z["frequencies"][:, 1], rtol=1e-9)
+    f = z["frequencies"].values
+    np.testing.assert_allclose(f[:, 0], f[:, 1], rtol=1e-9)
     lines = (tmp_path / "sweep.csv").read_text().splitlines()
-    assert lines[0].startswith("ply_angle,status,invalid_reason,frequencies_1")
-    assert all(row.split(",")[1] == "ok" for row in lines[1:])  # every design valid (free vibration: no 'unstable')
-    np.testing.assert_array_equal(z["status"], 0)
+    assert lines[0].startswith("# units: ply_angle=deg, status=-, invalid_reason=-, frequencies_1=rad/s")
+    assert lines[1].startswith("ply_angle,status,invalid_reason,frequencies_1")
+    assert all(row.split(",")[1] == "ok" for row in lines[2:])  # every design valid (free vibration: no 'unstable')
+    assert [float(row.split(",")[3]) for row in lines[2:]] == f[:, 0].tolist()  # round-trip exact
+    np.testing.assert_array_equal(z["status"].values, 0)
     assert (tmp_path / "sweep.png").stat().st_size > 0
+    assert not (tmp_path / "sweep.npz").exists()  # retired in favour of the Zarr store
 
 
 def test_tracked_1d_sweep(tmp_path):
@@ -54,12 +62,15 @@ def test_tracked_1d_sweep(tmp_path):
         '[variables]\nply_angle = { lower = 50.0, upper = 80.0, levels = 16 }\n'
         '[run]\nchunk = 16\n[output]\nkeys = ["frequencies"]\ntrack = true\n'
     )
-    assert main(["sweep", str(toml), "--out", str(tmp_path), "--quiet", "--no-plots"]) == 0
-    z = np.load(tmp_path / "sweep.npz")
-    perm = z["tracked_order"]
+    assert main(["sweep", str(toml), "--out", str(tmp_path / "out"), "--quiet", "--no-plots"]) == 0
+    import xarray as xr
+
+    z = xr.open_zarr(tmp_path / "out" / "sweep.zarr")
+    perm = z["tracked_order"].values
     assert perm.shape == (16, 4) and all(sorted(p) == [0, 1, 2, 3] for p in perm)
+    assert "mode_vectors" not in z  # kept only for the tracking
     # tracked branches are a per-row permutation of the sorted frequencies
-    tracked = z["frequencies"]
+    tracked = z["frequencies"].values
     np.testing.assert_array_equal(np.take_along_axis(np.sort(tracked, axis=1), perm, axis=1), tracked)
     with pytest.raises(ValueError, match="track = true needs a 1-D grid"):
         parse_sweep({"model": {"base": "box-beam"}, "variables": {"ply_angle": {"lower": 0, "upper": 9}, "length": {"lower": 0.2, "upper": 0.3}},

@@ -13,7 +13,7 @@ import jaxbeam  # noqa: F401
 import optimize as o
 from optimize.drivers import _optax_step, compiled
 from optimize.sensitivity import finite_difference_check, sensitivity
-from optimize.sweep import SweepSpec, evaluate, save_csv, save_npz, track_modes
+from optimize.sweep import SweepSpec, evaluate, track_modes
 
 MODEL = o.WingModel(base="box-beam", n_terms=6, n_frequencies=3)
 SPACE1 = o.DesignSpace.create([o.Variable("ply_angle", 0.0, 90.0, 45.0, "deg")])
@@ -140,19 +140,22 @@ def test_chunked_sweep_equals_direct_and_pads_without_recompiling():
     assert _batched(SPEC)[0]._cache_size() == 1
 
 
-@pytest.mark.slow  # starts interpreters
-def test_two_worker_sweep_equals_single_process(tmp_path):
+@pytest.mark.slow  # starts a local Dask cluster
+@pytest.mark.timeout(300)
+def test_two_worker_sweep_equals_single_process():
+    from optimize.engine import engine
+
     x = o.DesignSpace.create([o.Variable("ply_angle", 0, 90)]).latin_hypercube(200, seed=0)
     single = evaluate(SPEC, x)
-    multi = evaluate(SPEC, x, workers=2, timeout=240)
+    stats: dict = {}
+    with engine(2) as eng:  # a notebook's cluster: two calls, the second on warm workers
+        multi = evaluate(SPEC, x, engine=eng, chunk_timeout=240, stats=stats)
+        again: dict = {}
+        evaluate(SPEC, x, engine=eng, stats=again)
     for k in single:
         np.testing.assert_allclose(multi[k], single[k], rtol=1e-12, atol=0)
-    save_csv(tmp_path / "s.csv", ("ply_angle",), x, single)
-    save_npz(tmp_path / "s.npz", ("ply_angle",), x, single)
-    back = np.genfromtxt(tmp_path / "s.csv", delimiter=",", names=True)
-    np.testing.assert_allclose(back["frequencies_2"], single["frequencies"][:, 1], rtol=1e-15)
-    z = np.load(tmp_path / "s.npz")
-    np.testing.assert_array_equal(z["mass"], single["mass"])
+    assert stats["chunks"] == 4 and stats["retried"] == []
+    assert all(c == 0 for counts in again["compilations"].values() for c in counts)  # warm: nothing compiled again
 
 
 def test_sweep_rejects_bad_samples():

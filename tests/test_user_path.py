@@ -39,7 +39,8 @@ def test_in_process_sweep_compiles_once():
     assert stats["chunks"] == 4 and rest == [0, 0, 0], stats
 
 
-@pytest.mark.slow  # starts two worker interpreters
+@pytest.mark.slow  # starts a local Dask cluster of two workers
+@pytest.mark.timeout(300)
 def test_workers_do_not_recompile_after_their_first_chunk():
     m = WingModel(base="diamond-wing", n_terms=4, n_frequencies=2, piezo=True)
     spec = SweepSpec(m.outputs, ("ply_angle", "kv"), ("damping", "max_real_part"), chunk=16)

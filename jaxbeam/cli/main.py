@@ -374,6 +374,13 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `jaxbeam … | head`: the reader left; not an error of ours
         sys.stderr.close()
         return 0
+    except OSError as err:  # a full disk, a folder that vanished, a permission: one line, not a traceback
+        where = f" ({err.filename})" if getattr(err, "filename", None) else ""
+        print(f"jaxbeam: error: {err.strerror or err}{where}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # Ctrl-C: one line; commands that keep partial results say where they are
+        print("jaxbeam: interrupted", file=sys.stderr)
+        return 130
     finally:
         warnings.formatwarning = plain
 
