@@ -285,7 +285,7 @@ def run_sweep(args) -> int:
     from .config import check_scheduler, check_workers, load_sweep
     from .engine import ChunkFailed, engine
     from .outputs import atomic_write_json, prepare
-    from .store import SweepStore, check_fits, csv_bytes_estimate, estimate_bytes, export_csv
+    from .store import SweepStore, check_fits, check_memory, csv_bytes_estimate, estimate_bytes, export_csv
     from .sweep import SweepSpec, output_layout, run_to_store, track_modes
 
     if args.workers is not None:
@@ -319,9 +319,19 @@ def run_sweep(args) -> int:
     spec = SweepSpec(cfg.model, cfg.space.names, keys, cfg.space.fixed, chunk=cfg.chunk)
     layout = output_layout(spec)
     widths = {k: (int(np.prod(v["shape"], dtype=np.int64)), np.dtype(v["dtype"]).itemsize) for k, v in layout.items()}
-    check_fits(run.work, estimate_bytes(n, len(cfg.space.names), widths), f"the sweep's {n:,} designs")
     n_columns = len(cfg.space.names) + sum(w for k, (w, _) in widths.items() if k != "mode_vectors")
     csv_size = csv_bytes_estimate(n, n_columns)
+    small = csv_size <= CSV_MAX_BYTES
+    # refused before anything is computed: the store (and the CSV export) on disk, and what is held in memory at once
+    # (the chunks in flight, and for 1-D grids, tracked or plotted, every design)
+    check_fits(run.work, estimate_bytes(n, len(cfg.space.names), widths, chunk=cfg.chunk) + (csv_size if small else 0),
+               f"the sweep's {n:,} designs" + (" and their CSV export" if small else ""))
+    per_design = 8 * len(cfg.space.names) + sum(w * size for w, size in widths.values())
+    whole = cfg.track or (not args.no_plots and cfg.axes is not None and len(cfg.space.names) == 1)
+    # the client fetches one finished chunk at a time (the others wait on their workers): a few chunks at once
+    check_memory(per_design * (3 * cfg.chunk + (n if whole else 0)),
+                 f"the sweep's results ({cfg.chunk:,}-design chunks" + (", every design of the 1-D grid)"
+                                                                        if whole else ")"))
     store_path = run.path("sweep.zarr")
     if run.resumed and store_path.exists():
         store = SweepStore.open(store_path)
@@ -373,7 +383,6 @@ def run_sweep(args) -> int:
         else:
             _say(args, f"all {n:,} designs ok")
     files = {"store": str(run.final_path("sweep.zarr"))}
-    small = csv_size <= CSV_MAX_BYTES
     if cfg.track:
         ds = store.dataset().load()
         if counts is not None and counts.get("invalid", 0):

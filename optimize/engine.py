@@ -1,4 +1,4 @@
-"""Where chunks of work run: in this process, or on a Dask distributed cluster (docs/theory.md §8.3).
+"""Where chunks of work run: in this process, or on a Dask distributed cluster (docs/theory.md §8, "Sweeps on Dask").
 
 Two engines with one interface, :meth:`Engine.map`: a stream of ``(key, args)`` items is evaluated as
 ``fn(*args)`` and every result is handed to ``on_result(key, result)`` in this process as it arrives (in any

@@ -467,6 +467,22 @@ def check_fits(path, n_bytes: int, what: str) -> int:
     return free
 
 
+#: fraction of the available memory the results a sweep holds at once may take (the rest: the model, JAX, Dask)
+MEMORY_MARGIN = 0.5
+
+
+def check_memory(n_bytes: int, what: str) -> int:
+    """``ValueError`` when ``n_bytes`` held in memory at once exceed :data:`MEMORY_MARGIN` of this machine's
+    available memory; else the available bytes."""
+    import psutil
+
+    available = psutil.virtual_memory().available
+    if n_bytes > MEMORY_MARGIN * available:
+        raise ValueError(f"{what} need ~{human_bytes(n_bytes)} in memory at once but only {human_bytes(available)} "
+                         "are available")
+    return available
+
+
 # --- CSV export ----------------------------------------------------------------------------------------------
 
 
