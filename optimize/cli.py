@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shutil
 import sys
 import time
 from importlib import resources
@@ -64,6 +65,10 @@ def run_optimize(args) -> int:
                                      learning_rate=drv.learning_rate, seed=drv.seed, verbose=verbose)
             _say(args, res.summary())
             grid = _grid_check(args, cfg, res, eng, verbose)
+    except ValueError:  # e.g. no scheduler at --scheduler: a run that never started leaves nothing behind
+        if not run.resumed and not any(run.path("starts").glob("start_*.pkl")):
+            shutil.rmtree(run.work, ignore_errors=True)
+        raise
     except KeyboardInterrupt:
         saved = len(list(run.path("starts").glob("start_*.pkl"))) if run.path("starts").exists() else 0
         print(f"jaxbeam: interrupted: {saved} of {drv.n_starts if kind == 'scipy' else 0} starts are saved in "
@@ -356,6 +361,10 @@ def run_sweep(args) -> int:
         with engine(workers, scheduler) as eng:
             run_to_store(spec, cfg.sampler, store, engine=eng, progress=not args.quiet,
                          chunk_timeout=run_cfg.chunk_timeout, retries=run_cfg.retries, stats=stats)
+    except ValueError:  # e.g. no scheduler at --scheduler: a run that never started leaves nothing behind
+        if not run.resumed and not store.completed().any():
+            shutil.rmtree(run.work, ignore_errors=True)
+        raise
     except KeyboardInterrupt:
         done = int(store.completed().sum())
         print(f"jaxbeam: interrupted: {done} of {store.n_chunks} chunks are saved in {store_path}; continue with "

@@ -59,6 +59,8 @@ WORKER_ENV = {
 DEFAULT_CHUNK_TIMEOUT = 600.0
 #: default times a lost or hung chunk is submitted again before it is reported ([run] retries)
 DEFAULT_RETRIES = 3
+#: seconds to wait for an existing cluster's scheduler to answer
+CONNECT_TIMEOUT = 15
 
 
 class ChunkFailed(RuntimeError):
@@ -76,8 +78,10 @@ class Engine:
     description: str = ""
 
     def map(self, fn: Callable, items: Iterable[tuple[Any, tuple]], on_result: Callable[[Any, Any], None], *,
-            chunk_timeout: float = DEFAULT_CHUNK_TIMEOUT, retries: int = DEFAULT_RETRIES,
-            stats: dict | None = None) -> None:
+            chunk_timeout: float | None = None, retries: int | None = None, stats: dict | None = None) -> None:
+        """``on_result(key, fn(*args))`` for every ``(key, args)`` of ``items``; ``chunk_timeout`` (s, default
+        :data:`DEFAULT_CHUNK_TIMEOUT`) and ``retries`` (default :data:`DEFAULT_RETRIES`) as the module docstring says;
+        ``stats`` receives ``computed`` (items run) and ``retried`` (items submitted again, with why)."""
         raise NotImplementedError
 
 
@@ -87,7 +91,7 @@ class InProcess(Engine):
     n_workers = 1
     description = "in this process"
 
-    def map(self, fn, items, on_result, *, chunk_timeout=DEFAULT_CHUNK_TIMEOUT, retries=DEFAULT_RETRIES, stats=None):
+    def map(self, fn, items, on_result, *, chunk_timeout=None, retries=None, stats=None):
         for key, args in items:
             on_result(key, fn(*args))
             if stats is not None:
@@ -116,10 +120,12 @@ class DaskEngine(Engine):
     def n_workers(self) -> int:
         return max(1, len(self.client.scheduler_info(n_workers=-1)["workers"]))
 
-    def map(self, fn, items, on_result, *, chunk_timeout=DEFAULT_CHUNK_TIMEOUT, retries=DEFAULT_RETRIES, stats=None):
+    def map(self, fn, items, on_result, *, chunk_timeout=None, retries=None, stats=None):
         from distributed import wait
         from distributed.client import FutureCancelledError
 
+        chunk_timeout = DEFAULT_CHUNK_TIMEOUT if chunk_timeout is None else chunk_timeout
+        retries = DEFAULT_RETRIES if retries is None else retries
         if chunk_timeout <= 0:
             raise ValueError(f"chunk_timeout={chunk_timeout!r} must be > 0 s")
         if retries < 0:
@@ -263,7 +269,10 @@ def engine(workers: int = 1, scheduler: str | None = None, *, memory_limit: str 
                               "distributed.worker.preload": ["optimize._dask_preload"],
                               "distributed.admin.system-monitor.gil.enabled": False}):
             if scheduler is not None:
-                client = Client(scheduler, timeout=30)
+                try:
+                    client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+                except OSError as err:  # a wrong address or a scheduler not (yet) running: bad input, not a crash
+                    raise ValueError(f"cannot reach the Dask scheduler at {scheduler} ({err}); is it running?") from None
                 desc = f"Dask cluster at {scheduler}"
             else:
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,

@@ -74,7 +74,6 @@ def run_starts(problem: Problem, method: str, *, n_starts: int, seed: int, maxit
     ``folder``: where finished starts are saved as they arrive and found again on a resumed run (``None``: kept in
     memory only). ``on_start(k, result)``: called for each start finished in this call (progress lines).
     ``stats`` receives ``computed`` (starts run in this call) and ``resumed`` (starts found in ``folder``)."""
-    from .engine import DEFAULT_CHUNK_TIMEOUT, DEFAULT_RETRIES
     from .sweep import progress_bar
 
     if n_starts < 1:
@@ -96,8 +95,7 @@ def run_starts(problem: Problem, method: str, *, n_starts: int, seed: int, maxit
     items = ((k, (problem, method, points[k], maxiter)) for k in range(n_starts) if k not in results)
     run_stats: dict = {}
     try:
-        engine.map(start_task, items, keep, chunk_timeout=chunk_timeout or DEFAULT_CHUNK_TIMEOUT,
-                   retries=DEFAULT_RETRIES if retries is None else retries, stats=run_stats)
+        engine.map(start_task, items, keep, chunk_timeout=chunk_timeout, retries=retries, stats=run_stats)
     finally:
         bar.close()
         if stats is not None:

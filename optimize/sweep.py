@@ -202,7 +202,6 @@ def evaluate(
     (``"main"`` or ``"worker 0"``, …), the number of functions compiled while evaluating each of its chunks, in
     order (after the first chunk: zeros).
     """
-    from .engine import DEFAULT_CHUNK_TIMEOUT, DEFAULT_RETRIES
     from .engine import engine as open_engine
 
     x = np.asarray(samples, np.float64)
@@ -231,8 +230,7 @@ def evaluate(
     ctx = contextlib.nullcontext(engine) if engine is not None else open_engine(workers)
     try:
         with ctx as eng:
-            eng.map(evaluate_task, items, keep, chunk_timeout=chunk_timeout or DEFAULT_CHUNK_TIMEOUT,
-                    retries=DEFAULT_RETRIES if retries is None else retries, stats=run_stats)
+            eng.map(evaluate_task, items, keep, chunk_timeout=chunk_timeout, retries=retries, stats=run_stats)
     finally:
         bar.close()
     if stats is not None:
@@ -270,7 +268,6 @@ def run_to_store(spec: SweepSpec, sampler, store, *, engine, progress: bool = Fa
     ``stats`` receives ``computed`` (chunks computed in this call, their indices in ``computed_chunks``),
     ``resumed`` (chunks the store already held), ``retried`` and ``compilations`` (as :func:`evaluate`); it is
     filled also when the call is interrupted."""
-    from .engine import DEFAULT_CHUNK_TIMEOUT, DEFAULT_RETRIES
 
     if store.chunk != spec.chunk or store.n_designs != sampler.n:
         raise ValueError(f"the store holds {store.n_designs} designs in chunks of {store.chunk}; the sweep has "
@@ -287,12 +284,13 @@ def run_to_store(spec: SweepSpec, sampler, store, *, engine, progress: bool = Fa
         store.write_chunk(i, x, out)
         done_chunks.append(i)
         counts.setdefault(who, []).append(n_compiled)
+        if run_stats.get("retried"):
+            bar.set_postfix(retried=len(run_stats["retried"]), refresh=False)
         bar.update(x.shape[0])
 
     items = ((i, (spec, sampler, *store.chunk_bounds(i))) for i in missing)
     try:
-        engine.map(evaluate_task, items, write, chunk_timeout=chunk_timeout or DEFAULT_CHUNK_TIMEOUT,
-                   retries=DEFAULT_RETRIES if retries is None else retries, stats=run_stats)
+        engine.map(evaluate_task, items, write, chunk_timeout=chunk_timeout, retries=retries, stats=run_stats)
     finally:
         bar.close()
         if stats is not None:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _tmpfs import tmpfs
 
 import jaxbeam  # noqa: F401  (float64 before anything else)
 
@@ -241,15 +242,8 @@ def test_an_external_scheduler_and_two_workers_give_the_local_result(tmp_path, r
 @pytest.fixture
 def small_disk(tmp_path):
     """A 32 MB tmpfs (needs root; skipped where it cannot be mounted)."""
-    mnt = tmp_path / "disk"
-    mnt.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=32m", "tmpfs", str(mnt)], capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
-    try:
+    with tmpfs(tmp_path / "disk", "size=32m") as mnt:
         yield mnt
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], check=False)
 
 
 def test_a_full_disk_mid_sweep_then_resume(tmp_path, small_disk, reference):

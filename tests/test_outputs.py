@@ -2,14 +2,13 @@
 DIR / DIR.partial / DIR.prev life cycle, recovery from a crash inside ``finish``, and the atomic writers
 on a simulated failure and on a really full (tmpfs) disk. No JAX."""
 
-import contextlib
 import errno
 import json
 import os
-import subprocess
 from pathlib import Path
 
 import pytest
+from _tmpfs import tmpfs
 
 from optimize import outputs
 from optimize.outputs import OutputError, prepare
@@ -28,20 +27,6 @@ def run_once(out, text, *, spec=SPEC_A, command="sweep", **kw):
 
 def listing(folder):
     return sorted(os.listdir(folder))
-
-
-@contextlib.contextmanager
-def tmpfs(path, options):
-    """A tmpfs mounted at ``path`` (we run as root in CI); skip the test when mounting is not allowed."""
-    path.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)], capture_output=True,
-                          text=True)
-    if done.returncode:
-        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip() or done.returncode}")
-    try:
-        yield path
-    finally:
-        subprocess.run(["umount", str(path)], check=True)
 
 
 # ------------------------------------------------------------------------------------------------ refusals

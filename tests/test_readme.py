@@ -2,7 +2,8 @@
 
 Both start many compilations and worker processes, so they are marked slow (CI runs them after the default
 suite). Commands run in-process (``jaxbeam.cli.main``) in a scratch folder holding a copy of ``examples/``, so
-nothing is written into the checkout.
+nothing is written into the checkout. The README's cluster commands (an `sh` block: `dask scheduler`, `dask worker`,
+`jaxbeam sweep --scheduler`) need a cluster; tests/test_dask_sweeps.py runs exactly that sequence on localhost.
 """
 
 import re

@@ -3,11 +3,11 @@
 import errno
 import os
 import shutil
-import subprocess
 import time
 
 import numpy as np
 import pytest
+from _tmpfs import tmpfs
 
 from jaxbeam import status as design_status
 from optimize import store as st
@@ -209,15 +209,8 @@ def test_crash_mid_write_leaves_chunk_incomplete(tmp_path, monkeypatch):
 @pytest.fixture
 def tiny_disk(tmp_path):
     """A 2 MiB tmpfs (needs root); skipped where it cannot be mounted."""
-    mnt = tmp_path / "mnt"
-    mnt.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)], capture_output=True, text=True)
-    if r.returncode:
-        pytest.skip(f"cannot mount a tmpfs: {r.stderr.strip() or r.returncode}")
-    try:
+    with tmpfs(tmp_path / "mnt", "size=2m") as mnt:
         yield mnt
-    finally:
-        subprocess.run(["umount", str(mnt)], check=False)
 
 
 def test_disk_full(tiny_disk):
