@@ -55,7 +55,9 @@ def save(fig, path=None, title: str = "", dpi: int = 120):
     if title:
         fig.suptitle(title)
     if path is not None:
-        fig.savefig(path, dpi=dpi)
+        from jaxbeam.io.atomic import atomic_savefig
+
+        atomic_savefig(fig, path, dpi=dpi)
     return fig
 
 

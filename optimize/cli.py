@@ -70,10 +70,14 @@ def run_optimize(args) -> int:
             shutil.rmtree(run.work, ignore_errors=True)
         raise
     except KeyboardInterrupt:
+        if kind != "scipy":  # optax's multi-start is one batched run: nothing of it to keep
+            shutil.rmtree(run.work, ignore_errors=True)
+            print("jaxbeam: interrupted (optax's multi-start runs as one batch: nothing to resume)", file=sys.stderr)
+            return 130
         saved = len(list(run.path("starts").glob("start_*.pkl"))) if run.path("starts").exists() else 0
-        print(f"jaxbeam: interrupted: {saved} of {drv.n_starts if kind == 'scipy' else 0} starts are saved in "
-              f"{run.path('starts')}; continue with `jaxbeam optimize{' ' + str(args.problem) if args.problem else ''}"
-              f" --out {args.out} --resume`", file=sys.stderr)
+        print(f"jaxbeam: interrupted: {saved} of {drv.n_starts} starts are saved in {run.path('starts')}; continue "
+              f"with `jaxbeam optimize{' ' + str(args.problem) if args.problem else ''} --out {args.out} --resume`",
+              file=sys.stderr)
         return 130
     except ChunkFailed as err:
         print(f"jaxbeam: error: optimize: {err}; finished starts are saved in {run.path('starts')} (rerun with "
@@ -218,8 +222,10 @@ def write_optimum(path: Path, cfg, res) -> Path:
     table = {k: table[k] for k in sorted(table, key=lambda k: order.index(k) if k in order else len(order))}
     head = (f"# optimum of {cfg.source} ({res.driver}; {'success' if res.success else 'NOT successful'}): "
             f"objective {res.physical(res.objective)!r}\n")
+    from jaxbeam.io.atomic import atomic_write_text
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(head + tomli_w.dumps(table))
+    atomic_write_text(path, head + tomli_w.dumps(table))
     return path
 
 

@@ -13,6 +13,7 @@ value) and reuses them for every start it gets.
 from __future__ import annotations
 
 import pickle
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -74,6 +75,8 @@ def run_starts(problem: Problem, method: str, *, n_starts: int, seed: int, maxit
     ``folder``: where finished starts are saved as they arrive and found again on a resumed run (``None``: kept in
     memory only). ``on_start(k, result)``: called for each start finished in this call (progress lines).
     ``stats`` receives ``computed`` (starts run in this call) and ``resumed`` (starts found in ``folder``)."""
+    from tqdm import tqdm
+
     from .sweep import progress_bar
 
     if n_starts < 1:
@@ -90,7 +93,8 @@ def run_starts(problem: Problem, method: str, *, n_starts: int, seed: int, maxit
         results[k] = r
         bar.update(1)
         if on_start is not None:
-            on_start(k, r)
+            with tqdm.external_write_mode(file=sys.stderr):  # a line of ours, not one torn through the bar
+                on_start(k, r)
 
     items = ((k, (problem, method, points[k], maxiter)) for k in range(n_starts) if k not in results)
     run_stats: dict = {}

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from jaxbeam import status as design_status
+from jaxbeam.io.atomic import atomic_write_json, atomic_write_text
 
 from .callables import unwrap
 from .drivers import OptimizeResult, Problem, evaluator, objective_terms
@@ -164,7 +165,7 @@ def write_report(
     if extra:
         rep.update(extra)
     rep = _finite_or_none(json.loads(json.dumps(rep, default=_json_default)))
-    (out / "report.json").write_text(json.dumps(rep, indent=2, allow_nan=False))
+    atomic_write_json(out / "report.json", rep)
     lines = [f"# {title or 'jaxbeam optimisation report'}", "", f"**Problem.** {problem.describe()}", ""]
     lines += [f"**Result.** {'success' if result.success else 'NOT successful'}: {result.message}", ""]
     lines += ["| variable | initial | optimum | unit |", "|---|---|---|---|"]
@@ -193,7 +194,7 @@ def write_report(
     for name in ("convergence.png", "objective_map.png", "damping_vs_kv.png", "impulse_response.png"):
         if (out / name).exists():
             lines += ["", f"![{name}]({name})"]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
     return rep
 
 

@@ -348,10 +348,7 @@ def _cmd_gain_sweep(args) -> int:
         gain_sweep_figure(sweeps, args.out, title=f"{label.split(' ')[0]}: {args.gain} sweep", n_modes=args.modes,
                           mode_labels=names)
     if args.csv:
-        with open(args.csv, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["ply_angle_deg", args.gain, "mode", "damped_frequency_rad_s", "damping", "status"])
-            w.writerows(rows)
+        _write_csv(args.csv, ["ply_angle_deg", args.gain, "mode", "damped_frequency_rad_s", "damping", "status"], rows)
     if args.json:
         out = {
             "design": label if args.ply_angles is None else label.split(" ")[0],
@@ -450,10 +447,7 @@ def _cmd_response(args) -> int:
         response_figure(t, shown, args.out, title=f"{label}: unit {args.direction} impulse at the tip",
                         direction=args.direction, labels=legend, cutoff=wc)
     if args.csv:
-        with open(args.csv, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(list(cols))
-            w.writerows(np.stack(list(cols.values()), axis=1).tolist())
+        _write_csv(args.csv, list(cols), np.stack(list(cols.values()), axis=1).tolist())
     if args.json:
 
         def one(law):
@@ -525,3 +519,16 @@ def register(subparsers) -> None:
 
 
 __all__ = ["register"]
+
+
+def _write_csv(path, header, rows) -> None:
+    """A header and rows as CSV at ``path``, atomically (:mod:`jaxbeam.io.atomic`)."""
+    import io
+
+    from jaxbeam.io.atomic import atomic_write_text
+
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(rows)
+    atomic_write_text(path, buf.getvalue())

@@ -207,11 +207,11 @@ def run(args) -> int:
     out["provenance"] = provenance("jaxbeam static", model=out["model"], n_terms=out["n_terms"], design=out["design"],
                                    theory=out["theory"])
     if args.out is not None:
+        from jaxbeam.io.atomic import atomic_savefig, atomic_write_json
+
         os.makedirs(args.out, exist_ok=True)
-        with open(os.path.join(args.out, "static.json"), "w") as f:
-            json.dump(out, f, indent=2)
-        fig = figure(out)
-        fig.savefig(os.path.join(args.out, "static.png"), dpi=120)
+        atomic_write_json(os.path.join(args.out, "static.json"), out)
+        atomic_savefig(figure(out), os.path.join(args.out, "static.png"), dpi=120)
     if args.json:
         print(json.dumps(out))
     else:

@@ -55,7 +55,6 @@ dimensionless (K_p, V/V) and s (K_v); K_lqr in V per unit; Q in J per unitÂ² (xá
 from __future__ import annotations
 
 import os
-import tempfile
 from functools import partial
 
 import jax
@@ -173,17 +172,9 @@ class StateSpace:
         (:meth:`arrays`) to an ``.npz`` file at ``path`` exactly (no suffix added): to a temporary file in the
         same folder, then ``os.replace``, so a reader never sees a partial file. Readable with
         ``numpy.load(path)`` (no pickles) and :meth:`load_npz`. OSError when the folder is not writable."""
-        path = os.fspath(path)
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **self.arrays())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        from jaxbeam.io.atomic import atomic_write_npz
+
+        atomic_write_npz(path, **self.arrays())
 
     @classmethod
     def load_npz(cls, path) -> StateSpace:

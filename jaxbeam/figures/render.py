@@ -17,6 +17,7 @@ import tempfile
 import time
 
 from jaxbeam.figures import FIGURES, NUMBERS, file_name, parse_number
+from jaxbeam.io.atomic import atomic_savefig, atomic_write_text
 
 #: resolution of the written PNGs
 DPI = 120
@@ -59,24 +60,9 @@ def check_writable(out: str) -> None:
         raise ValueError(f"--out {out!r} is not writable: {err.strerror or err}") from None
 
 
-def _atomic_write(path: str, write) -> None:
-    """``write(tmp_path)`` then ``os.replace(tmp_path, path)``: readers never see a half-written file."""
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=d)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
 def save_png(fig, path: str) -> None:
-    """Save ``fig`` as PNG at :data:`DPI`, atomically."""
-    _atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
+    """Save ``fig`` as PNG at :data:`DPI`, atomically (:func:`jaxbeam.io.atomic.atomic_savefig`)."""
+    atomic_savefig(fig, path, format="png", dpi=DPI)
 
 
 _SECTION = re.compile(r"<!-- figure (?P<num>[0-9.]+) -->\n(?P<body>.*?)<!-- /figure -->\n", re.S)
@@ -153,13 +139,7 @@ def generate(out: str, numbers=None, *, quiet: bool = False, stream=None, ctx=No
         if not quiet:
             print(f" {time.perf_counter() - t0:.1f} s -> {path}", file=stream, flush=True)
     index = os.path.join(out, "index.md")
-    text = index_markdown(sections, header(ctx))
-
-    def write_text(tmp):
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-
-    _atomic_write(index, write_text)
+    atomic_write_text(index, index_markdown(sections, header(ctx)))
     written.append(index)
     if not quiet:
         print(f"jaxbeam figures: {len(numbers)} figure(s) and {index} in {time.perf_counter() - t_all:.1f} s",
@@ -200,12 +180,6 @@ def gallery_markdown(out: str, gallery: str) -> str:
 
 def write_gallery(out: str, gallery: str) -> str:
     """Write :func:`gallery_markdown` to ``gallery`` atomically; returns its path."""
-    text = gallery_markdown(out, gallery)
-
-    def write_text(tmp):
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-
-    _atomic_write(gallery, write_text)
+    atomic_write_text(gallery, gallery_markdown(out, gallery))
     return gallery
 
