@@ -1,6 +1,6 @@
 """Benchmark runner: ``python -m benchmarks [--quick] [--json] [--results PATH]``.
 
-Measures, in one process (plus two worker processes for the all-core figures), on the same random designs
+Measures, in one process (plus two Dask worker processes for the all-core figures), on the same random designs
 (:func:`benchmarks.sample_designs`), float64:
 
 * naive baseline — :mod:`benchmarks.baseline_numpy`, a Python loop per design (numpy/scipy, full 2N-state
@@ -20,9 +20,11 @@ Measures, in one process (plus two worker processes for the all-core figures), o
   cores: no design can be evaluated faster than its undamped eigenproblem with these kernels;
 * gradient — reverse-mode gradient of the smooth minimum of the first two damping factors with respect to
   all six design variables, as a ratio to the forward pass;
-* compile times, recompilation check, n_terms scan (6 … 14), a profile of where the forward time goes,
-  two worker processes (``PJRT_NPROC=1``, ``OPENBLAS_NUM_THREADS=1`` each; docs/theory.md §8), and a chunked
-  1e6-design sweep with its peak memory.
+* compile times, recompilation check, n_terms scan (6 … 14), a profile of where the forward time goes;
+* two Dask workers (:func:`optimize.engine.engine`, ``PJRT_NPROC=1`` and one BLAS thread each; docs/theory.md
+  §8; :mod:`benchmarks.engine`): the same functions on half the batch each, the engine's overhead at chunk 4096
+  (plain loops in the workers against engine tasks streamed to a Zarr store), and a chunked 1e6-design sweep on
+  fresh workers streamed to a store, with its wall time and peak memory against the old subprocess pool's.
 
 Full mode rewrites ``benchmarks/RESULTS.md``; ``--quick`` (small sizes, for the tests) writes only where
 ``--results`` says. ``--json`` prints one JSON object on stdout (the text report goes to stderr).
@@ -36,17 +38,14 @@ import argparse
 import json
 import os
 import platform
-import resource
-import subprocess
 import sys
 import time
 
-# before numpy/JAX load: one OpenBLAS thread in every process (workers and the runner alike). With the
-# default two threads on the shared 2-core host, the gradient's LAPACK calls ran 10–40× slower in some runs
-# (OpenBLAS threads spinning against other jobs); docs/theory.md §8 found one thread faster for these sizes anyway.
+# before numpy/JAX load: one OpenBLAS thread in the runner (the Dask workers get theirs from optimize.engine's
+# WORKER_ENV). With the default two threads on the shared 2-core host, the gradient's LAPACK calls ran 10–40×
+# slower in some runs (OpenBLAS threads spinning against other jobs); docs/theory.md §8 found one thread faster
+# for these sizes anyway.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-if "--worker" in sys.argv:
-    os.environ.setdefault("PJRT_NPROC", "1")
 
 import numpy as np  # noqa: E402, I001
 
@@ -55,7 +54,8 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from benchmarks import baseline_numpy, peer_numpy, user_path  # noqa: E402
-from optimize._worker import read_message, write_message  # noqa: E402  (the sweep workers' framing)
+from benchmarks import engine as bench_engine  # noqa: E402
+from benchmarks.engine import on_workers, peak_rss_mib  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -63,16 +63,19 @@ ROOT = os.path.dirname(HERE)
 FULL = dict(
     quick=False, batches=(1, 64, 1024, 8192), scan=(6, 8, 10, 12, 14), scan_batch=1024, conv_designs=128,
     baseline_designs=300, reps=5, full_batch=1024, grad_batches=(1024,), two_proc_batches=(1024, 8192),
-    two_proc_grad_batches=(1024,), sweep_n=1_000_000, sweep_chunk=1024, converged_tol=1e-7,
+    two_proc_grad_batches=(1024,), sweep_n=1_000_000, sweep_chunks=(1024, 4096), converged_tol=1e-7,
     peer_designs=1024, peer_reps=5, tailor_batch=1024, fd_designs=128,
+    overhead_chunk=4096, overhead_k_min=8, overhead_target_s=24.0, trivial_tasks=400, worker_timeout=600,
 )
 #: --quick: one size of everything and no six-variable gradient (its compile alone exceeds the tests' time
-#: budget on the shared host); exercises every other code path — workers, sweep, the peer on two processes,
-#: the tailoring family's value + gradient (batch 16) against the peer's central differences — at small sizes
+#: budget on the shared host); exercises every other code path — Dask workers, the engine overhead (chunk 256,
+#: K = 2), the sweep to a store, the peer on two processes, the tailoring family's value + gradient (batch 16)
+#: against the peer's central differences — at small sizes
 QUICK = dict(
     quick=True, batches=(64,), scan=(6,), scan_batch=64, conv_designs=8, baseline_designs=8, reps=2,
     full_batch=64, grad_batches=(), two_proc_batches=(64,), two_proc_grad_batches=(), sweep_n=2048,
-    sweep_chunk=None, converged_tol=1e-5, peer_designs=64, peer_reps=2, tailor_batch=16, fd_designs=8,
+    sweep_chunks=(256,), converged_tol=1e-5, peer_designs=64, peer_reps=2, tailor_batch=16, fd_designs=8,
+    overhead_chunk=256, overhead_k_min=2, overhead_target_s=0.0, trivial_tasks=50, worker_timeout=180,
 )
 #: reduced-solver settings: retained modes m, static-correction orders p (2m + 4p states). For the 3
 #: reported modes (4, 3) — 20 states — was as accurate as (8, 2) — 24 — to within 3e-8 on 6144 designs
@@ -147,138 +150,6 @@ def machine() -> dict:
         numpy=np.__version__, scipy=scipy.__version__, platform=platform.platform(),
         pjrt_nproc=os.environ.get("PJRT_NPROC"), load_average=list(os.getloadavg()),
     )
-
-
-def peak_rss_mib() -> float:
-    """This process's peak resident memory, MiB: VmHWM (``ru_maxrss`` is inherited across fork/exec on
-    Linux, so a worker started by a large runner would report the runner's peak)."""
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-# --- worker processes ----------------------------------------------------------------------------------
-
-
-def worker_main() -> None:
-    """``python -m benchmarks --worker``: compile once, then answer timed-run and sweep requests."""
-    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
-    sys.stdout = sys.stderr
-    state = {}
-    while True:
-        msg = read_message(stdin)
-        if msg is None:
-            return
-        op, kw = msg
-        try:
-            if op == "setup":
-                fns = bm.make_functions(kw["n_terms"], kw["n_modes"], kw["n_static"])
-                X = bm.sample_designs(kw["n_designs"], kw["seed"])
-                state.update(fns=fns, X=X, n_terms=kw["n_terms"])
-                compile_s = {}
-                for B in kw["batches"]:
-                    x = jnp.asarray(X[:B])
-                    A = fns["standard_form"](x)
-                    state[("A", B)] = A
-                    for name in kw["names"] + (("grad",) if B in kw["grad_batches"] else ()):
-                        args = (A,) if name == "bound" else (x,)
-                        compile_s[f"{name}@{B}"] = first_call(fns[name], *args)
-                reply = dict(compile_s=compile_s)
-            elif op == "run":
-                B, name, reps = kw["batch"], kw["name"], kw["reps"]
-                f = state["fns"][name]
-                args = (state[("A", B)],) if name == "bound" else (jnp.asarray(state["X"][:B]),)
-                times = []
-                t0 = time.perf_counter()
-                for _ in range(reps):
-                    t = time.perf_counter()
-                    block(f(*args))
-                    times.append(time.perf_counter() - t)
-                reply = dict(times=times, wall=time.perf_counter() - t0)
-            elif op == "sweep":
-                reply = _sweep(state["fns"]["forward"], kw["n"], kw["chunk"], kw["seed"])
-            else:
-                raise ValueError(f"unknown op {op!r}")
-            write_message(stdout, ("ok", reply))
-        except Exception as err:  # reported to the parent
-            write_message(stdout, ("error", f"{type(err).__name__}: {err}"))
-
-
-def _sweep(forward, n: int, chunk: int, seed: int) -> dict:
-    """Evaluate n designs in fixed-size chunks (last one padded): one compiled function, bounded memory."""
-    out = np.empty((n, bm.N_KEEP))
-    t0 = time.perf_counter()
-    for k, s in enumerate(range(0, n, chunk)):
-        m = min(chunk, n - s)
-        X = bm.sample_designs(chunk, seed * 1_000_003 + k, include_nominal=False)
-        out[s : s + m] = np.asarray(forward(jnp.asarray(X)))[:m]
-    wall = time.perf_counter() - t0
-    finite = np.isfinite(out)
-    return dict(
-        n=n, wall=wall, peak_rss_mib=peak_rss_mib(), finite=int(finite.all(axis=1).sum()),
-        xi1_range=[float(np.nanmin(out[:, 0])), float(np.nanmax(out[:, 0]))],
-        cache_size=int(forward._cache_size()),
-    )
-
-
-class Workers:
-    """Two ``python -m benchmarks --worker`` processes; requests go to all at once."""
-
-    def __init__(self, n: int, timeout: float):
-        env = dict(os.environ, PJRT_NPROC="1", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-        env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
-        self.timeout = timeout
-        self.procs = [
-            subprocess.Popen([sys.executable, "-m", "benchmarks", "--worker"], stdin=subprocess.PIPE,
-                             stdout=subprocess.PIPE, env=env, cwd=ROOT)
-            for _ in range(n)
-        ]
-
-    def all(self, op: str, kws: list[dict]):
-        import threading
-
-        t0 = time.perf_counter()
-        for p, kw in zip(self.procs, kws):
-            write_message(p.stdin, (op, kw))
-        replies: list = [None] * len(self.procs)
-
-        def recv(i):
-            replies[i] = read_message(self.procs[i].stdout)
-
-        threads = [threading.Thread(target=recv, args=(i,), daemon=True) for i in range(len(self.procs))]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join(max(1.0, self.timeout - (time.perf_counter() - t0)))
-        wall = time.perf_counter() - t0
-        for i, r in enumerate(replies):
-            if r is None:
-                self.close(kill=True)
-                raise TimeoutError(f"benchmark worker {i} gave no answer to {op!r} within {self.timeout} s")
-            if r[0] != "ok":
-                self.close(kill=True)
-                raise RuntimeError(f"benchmark worker {i} failed on {op!r}: {r[1]}")
-        return [r[1] for r in replies], wall
-
-    def close(self, kill: bool = False):
-        for p in self.procs:
-            try:
-                if kill:
-                    p.kill()
-                else:
-                    p.stdin.close()
-            except OSError:
-                pass
-        for p in self.procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
 
 
 # --- the benchmark ------------------------------------------------------------------------------------
@@ -436,25 +307,27 @@ def run(cfg: dict) -> dict:
             selection_s=max(0.0, t["forward"] - t["state_matrix"] - t["small_eigvals"]),
         )
 
-    # 5. two worker processes
-    log("== two worker processes")
-    nd = max(cfg["two_proc_batches"]) // WORKERS
-    workers = Workers(WORKERS, timeout=600 if not cfg["quick"] else 120)
+    # 5. two Dask workers: the 2p rows, then the engine's overhead on the same workers
+    from optimize.engine import engine
+
+    log("== two Dask workers")
+    timeout = cfg["worker_timeout"]
+    model = (nt, N_MODES, N_STATIC)
     two = {}
-    try:
+    with engine(WORKERS) as eng:  # shut down on the way out, also on an error or a timeout
         half = [b // WORKERS for b in cfg["two_proc_batches"]]
-        setups, _ = workers.all("setup", [
-            dict(n_terms=nt, n_modes=N_MODES, n_static=N_STATIC, n_designs=nd, seed=100 + i, batches=half,
-                 names=("forward", "bound"), grad_batches=[b // WORKERS for b in cfg["two_proc_grad_batches"]])
-            for i in range(WORKERS)
-        ])
+        setups, _ = on_workers(
+            eng.client, bench_engine.setup_rows, timeout, n_terms=nt, n_modes=N_MODES, n_static=N_STATIC,
+            n_designs=max(half), seed=100, batches=half, names=("forward", "bound"),
+            grad_batches=[b // WORKERS for b in cfg["two_proc_grad_batches"]])
         res["worker_compile_s"] = setups[0]["compile_s"]
         for B in cfg["two_proc_batches"]:
             row = {}
             names = ("forward", "bound") + (("grad",) if B in cfg["two_proc_grad_batches"] else ())
             for name in names:
                 r = max(3, reps - 2) if B >= 8192 else reps
-                _, wall = workers.all("run", [dict(batch=B // WORKERS, name=name, reps=r)] * WORKERS)
+                _, wall = on_workers(eng.client, bench_engine.timed_run, timeout, batch=B // WORKERS, name=name,
+                                     reps=r)
                 row[f"{name}_designs_per_s"] = B * r / wall
             row["forward_over_bound"] = row["forward_designs_per_s"] / row["bound_designs_per_s"]
             if "grad_designs_per_s" in row:
@@ -466,30 +339,28 @@ def run(cfg: dict) -> dict:
             two[B] = row
             log(f"  batch {B}: " + ", ".join(f"{k} {v:.0f}" for k, v in row.items() if k.endswith("per_s")))
         res["two_process"] = two
-        if not cfg["quick"]:  # --quick reuses these workers and their compiled function for the sweep
-            workers.close()
 
-        # 6. the chunked sweep, split over two fresh workers (their peak RSS is the sweep's alone)
-        log(f"== sweep of {cfg['sweep_n']} designs")
-        chunk = cfg["sweep_chunk"] if not cfg["quick"] else max(half)
-        if not cfg["quick"]:
-            workers = Workers(WORKERS, timeout=900)
-            workers.all("setup", [
-                dict(n_terms=nt, n_modes=N_MODES, n_static=N_STATIC, n_designs=chunk, seed=7 + i,
-                     batches=(chunk,), names=("forward",), grad_batches=()) for i in range(WORKERS)
-            ])
-        per = cfg["sweep_n"] // WORKERS
-        sweeps, wall = workers.all("sweep", [dict(n=per, chunk=chunk, seed=1 + i) for i in range(WORKERS)])
-        res["sweep"] = dict(
-            n=per * WORKERS, chunk=chunk, wall_s=wall, designs_per_s=per * WORKERS / wall,
-            worker_peak_rss_mib=[s["peak_rss_mib"] for s in sweeps],
-            workers_total_peak_rss_mib=float(sum(s["peak_rss_mib"] for s in sweeps)),
-            finite=int(sum(s["finite"] for s in sweeps)), compiled_versions=[s["cache_size"] for s in sweeps],
-            xi1_range=[min(s["xi1_range"][0] for s in sweeps), max(s["xi1_range"][1] for s in sweeps)],
-        )
-        log(f"  {res['sweep']['designs_per_s']:.0f} designs/s, worker peak RSS {res['sweep']['worker_peak_rss_mib']} MiB")
-    finally:
-        workers.close()
+        log(f"== engine overhead at chunk {cfg['overhead_chunk']}")
+        res["engine_overhead"] = bench_engine.overhead_section(
+            eng, model, chunk=cfg["overhead_chunk"], k_min=cfg["overhead_k_min"],
+            target_s=cfg["overhead_target_s"], n_trivial=cfg["trivial_tasks"], timeout=timeout, log=log)
+
+    # 6. the chunked sweep on two fresh workers (their peak RSS is the sweep's alone), streamed to a Zarr store by a
+    #    fresh client process (its memory is the sweep's, not this runner's)
+    res["sweeps"] = {}
+    for chunk in cfg["sweep_chunks"]:
+        log(f"== sweep of {cfg['sweep_n']:,} designs, chunk {chunk}, 2 fresh Dask workers")
+        res["sweeps"][chunk] = bench_engine.sweep_in_fresh_process(model, n=cfg["sweep_n"], chunk=chunk,
+                                                                   timeout=timeout, total_timeout=3 * timeout)
+    res["sweep"] = res["sweeps"][cfg["sweep_chunks"][0]]
+    res["old_pool_sweep"] = bench_engine.OLD_POOL_SWEEP
+    if 1024 in res.get("two_process", {}):  # the old pool's recorded wall, scaled to this run's machine speed
+        speed = (res["two_process"][1024]["forward_designs_per_s"]
+                 / bench_engine.OLD_POOL_SWEEP["two_process_forward_1024_designs_per_s"])
+        for sw in res["sweeps"].values():
+            sw["machine_speed_vs_reference"] = speed
+            sw["wall_over_old_pool_same_machine"] = sw["wall_over_old_pool"] * speed
+            sw["met"]["wall"] = bool(sw["wall_over_old_pool_same_machine"] <= bench_engine.WALL_OVER_OLD_POOL_MAX)
     res["runner_peak_rss_mib"] = peak_rss_mib()
     log("== user path (the CLI as users run it)")
     res["user_path"] = user_path.run(quick=cfg["quick"], log=log)
@@ -754,7 +625,7 @@ def report_markdown(r: dict) -> str:
     L.append(f"| jaxbeam full 2N-state `eigvals`, jit+vmap, 1 process | {_f(r['full_designs_per_s'])} designs/s |")
     L.append(f"| jaxbeam forward (reduced), 1 process | {_f(r['forward_designs_per_s'])} designs/s |")
     t2 = two.get(Bh, {})
-    L.append(f"| jaxbeam forward (reduced), {WORKERS} worker processes | {_f(t2.get('forward_designs_per_s'))} designs/s |")
+    L.append(f"| jaxbeam forward (reduced), {WORKERS} Dask workers | {_f(t2.get('forward_designs_per_s'))} designs/s |")
     L.append(f"| bound (`eigh` of the N×N mass-normal form alone), 1 process | {_f(r['bound_designs_per_s'])} designs/s |")
     L.append(f"| forward / competent peer, 1 process each | {r['forward_over_peer']:.1f}× |")
     L.append(f"| forward / competent peer, {WORKERS} processes each | {_f(r['forward_2p_over_peer_2p'], '{:.1f}×')} |")
@@ -769,12 +640,13 @@ def report_markdown(r: dict) -> str:
              f"{r['peer_vs_jaxbeam_max_abs']:.1e} |")
     sw = r.get("sweep")
     if sw:
-        L.append(f"| {sw['n']:,}-design chunked sweep (2 {'fresh ' if not r['config']['quick'] else ''}workers, chunk {sw['chunk']}) | {sw['wall_s']:.0f} s, "
-                 f"{_f(sw['designs_per_s'])} designs/s |")
-        L.append(f"| sweep peak RSS per worker / both workers | {', '.join(f'{v:.0f}' for v in sw['worker_peak_rss_mib'])}"
-                 f" / {sw['workers_total_peak_rss_mib']:.0f} MiB |")
+        L.append(f"| {sw['n']:,}-design chunked sweep ({WORKERS} fresh Dask workers, chunk {sw['chunk']}, streamed to "
+                 f"a Zarr store) | {sw['wall_s']:.0f} s, {_f(sw['designs_per_s'])} designs/s |")
+        L.append(f"| sweep peak RSS per worker / both workers / all processes of the run | "
+                 f"{', '.join(f'{v:.0f}' for v in sw['worker_peak_rss_mib'])} / {sw['workers_total_peak_rss_mib']:.0f}"
+                 f" / {sw['all_processes_peak_rss_mib']:.0f} MiB |")
     L.append("")
-    L.append("## Batch size, single process and two worker processes (designs/s)\n")
+    L.append("## Batch size, single process and two Dask workers (designs/s)\n")
     L.append("| batch | forward 1p | bound 1p | fwd/bound 1p | grad 1p | grad/fwd 1p | full 1p | forward 2p | bound 2p | fwd/bound 2p | grad 2p | grad/fwd 2p | 2p/1p fwd |")
     L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for B, row in s.items():
@@ -786,12 +658,14 @@ def report_markdown(r: dict) -> str:
                  f"{_f(t.get('forward_over_bound') and 100 * t['forward_over_bound'], '{:.0f} %')} | "
                  f"{_f(t.get('grad_designs_per_s'))} | {_f(t.get('grad_over_forward'), '{:.2f}')} | "
                  f"{_f(t.get('forward_speedup_vs_single'), '{:.2f}×')} |")
-    L.append("\n1p: one process (in-process, `PJRT_NPROC=1`: one core). 2p: two `python -m benchmarks --worker` "
-             "processes with `PJRT_NPROC=1`, `OPENBLAS_NUM_THREADS=1`, half the batch each, started together "
-             "(throughput = designs / wall time of both). The baseline is always the single-process numpy loop; "
+    L.append("\n1p: one process (in-process, `PJRT_NPROC=1`: one core). 2p: two Dask worker processes "
+             "(`optimize.engine.engine(2)`: a `LocalCluster`, one thread each, `PJRT_NPROC=1` and one BLAS thread "
+             "from the nanny's pre-spawn environment), half the batch each, started together by one `Client.run` "
+             "(throughput = designs / wall time of both, `benchmarks/engine.py`). The baseline is always the single-process numpy loop; "
              "the bound runs on the same cores as the forward path it is compared with. Batches above "
              f"{bm.CHUNK} run as chunks of {bm.CHUNK} inside one compiled function (`lax.map`), forward, "
              "gradient and bound alike.\n")
+    L.extend(bench_engine.markdown(r))
     L.extend(_peer_section(r))
     L.extend(_value_grad_section(r))
     up = r.get("user_path")
@@ -851,6 +725,9 @@ def summary(r: dict) -> dict:
     out["single"] = {str(k): v for k, v in r["single"].items()}
     out["two_process"] = {str(k): v for k, v in r.get("two_process", {}).items()}
     out["sweep"] = r.get("sweep")
+    out["sweeps"] = {str(k): v for k, v in (r.get("sweeps") or {}).items()}
+    out["engine_overhead"] = r.get("engine_overhead")
+    out["old_pool_sweep"] = r.get("old_pool_sweep")
     out["scan"] = r["scan"]
     out["profile"] = r["profile"]
     out["compile_s_all"] = r["compile_s_all"]
@@ -866,11 +743,7 @@ def main(argv=None) -> int:
     ap.add_argument("--results", default=None,
                     help="where to write the Markdown report (default: benchmarks/RESULTS.md in full mode, "
                     "nowhere with --quick)")
-    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    if args.worker:
-        worker_main()
-        return 0
     cfg = QUICK if args.quick else FULL
     r = run(cfg)
     md = report_markdown(r)

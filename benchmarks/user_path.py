@@ -1,5 +1,6 @@
-"""The user's path, timed as users run it: ``jaxbeam sweep`` (2 workers, the CLI in a fresh process) against the
-one-process eigh-only bound on the same matrices, and the main job ``jaxbeam optimize`` cold and warm (the
+"""The user's path, timed as users run it: ``jaxbeam sweep`` (2 workers: a local Dask cluster, the CLI in a fresh
+process, results streamed to ``sweep.zarr`` and exported to ``sweep.csv``) against the one-process eigh-only bound
+on the same matrices, and the main job ``jaxbeam optimize`` cold and warm (the
 persistent compilation cache), with its compile count.
 
 Called by :func:`benchmarks.__main__.run` (``python -m benchmarks``); every number comes from the run.
@@ -50,24 +51,40 @@ def _cli(args: list[str], env: dict | None = None, timeout: float = 1800) -> tup
 def sweep_marginal(n_small: int, n_large: int, *, n_terms: int = 10, chunk: int = 1024, workers: int = 2,
                    log=print) -> dict:
     """Marginal throughput of ``jaxbeam sweep`` between an ``n_small``- and an ``n_large``-design Latin
-    hypercube (start-up, compilation and output writing cancel), and the compilations per chunk it reports."""
+    hypercube (cluster start-up and compilation cancel; the store and the ``sweep.csv`` export grow with n and
+    count), and what its ``sweep.json`` reports: the chunks (total, computed, retried) and, per worker (``"worker
+    0"``, …), the functions compiled while evaluating each of its chunks. Each sweep gets a fresh ``--out``
+    folder (the CLI refuses an existing one that holds a different sweep); ``RuntimeError`` if a sweep's store
+    or CSV is missing or it did not compute every chunk."""
     import json
 
     out = {"n_terms": n_terms, "chunk": chunk, "workers": workers, "designs": [n_small, n_large]}
     walls = []
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory(prefix="jaxbeam-bench-") as tmp:
         for n in (n_small, n_large):
             f = Path(tmp) / f"sweep{n}.toml"
             f.write_text(SWEEP_TEMPLATE.format(n_terms=n_terms, n=n, chunk=chunk, workers=workers))
-            wall, _ = _cli(["sweep", str(f), "--out", str(Path(tmp) / f"out{n}"), "--quiet", "--no-plots"])
+            dest = Path(tmp) / f"out{n}"
+            wall, res = _cli(["sweep", str(f), "--out", str(dest), "--quiet", "--no-plots"])
             walls.append(wall)
             log(f"  jaxbeam sweep, {n} designs, {workers} workers: {wall:.1f} s")
-        meta = json.loads((Path(tmp) / f"out{n_large}" / "sweep.json").read_text())
+            meta_path = dest / "sweep.json"
+            if res.returncode != 0 or not meta_path.is_file():
+                raise RuntimeError(f"jaxbeam sweep of {n} designs exited {res.returncode} without {meta_path}: "
+                                   f"{res.stderr[-2000:]}")
+            meta = json.loads(meta_path.read_text())
+            chunks = meta.get("chunks", {})
+            missing = [k for k in ("store", "csv") if not Path(meta.get("files", {}).get(k, dest / "none")).exists()]
+            if missing or chunks.get("computed_this_run") != chunks.get("total") or chunks.get("total") != -(-n // chunk):
+                raise RuntimeError(f"jaxbeam sweep of {n} designs: files {missing} missing or chunks {chunks} "
+                                   f"incomplete (expected {-(-n // chunk)})")
     out["wall_s"] = walls
     out["marginal_designs_per_s"] = (n_large - n_small) / max(walls[1] - walls[0], 1e-9)
     counts = meta.get("compilations_per_chunk", {})
     out["compilations_per_chunk"] = counts
     out["recompiled_after_first_chunk"] = any(c != 0 for v in counts.values() for c in v[1:])
+    out["chunks"] = {"total": chunks["total"], "computed": chunks["computed_this_run"],
+                     "retried": len(chunks.get("retried", []))}
     out["solver"] = meta.get("solver")
     return out
 
@@ -174,11 +191,15 @@ def markdown(up: dict) -> list[str]:
     yes = lambda ok: "yes" if ok else "**no**"  # noqa: E731
     L = ["## User path (as users run it: the CLI in fresh processes)\n",
          f"`jaxbeam sweep` of a piezo diamond Latin hypercube (θ, K_v; n_terms = {sw['n_terms']}, N = {b['n_dofs']} dofs, "
-         f"chunk {sw['chunk']}, {sw['workers']} workers, solver {((sw.get('solver') or {}).get('solver', '?'))}), marginal "
-         f"throughput between {sw['designs'][0]:,} and {sw['designs'][1]:,} designs (start-up, compilation and CSV "
-         "writing cancel), against the one-process `eigh`-only bound on the sweep's own N×N mass-normal matrices.\n",
+         f"chunk {sw['chunk']}, {sw['workers']} workers: a local Dask cluster, solver "
+         f"{((sw.get('solver') or {}).get('solver', '?'))}; chunks streamed to `sweep.zarr`, then `sweep.csv` "
+         f"exported), marginal throughput between {sw['designs'][0]:,} and {sw['designs'][1]:,} designs (cluster "
+         "start-up and compilation cancel; the store and the CSV export count), against the one-process "
+         "`eigh`-only bound on the sweep's own N×N mass-normal matrices.\n",
          "| quantity | measured | target | met |", "|---|---|---|---|",
          f"| sweep marginal throughput, {sw['workers']} workers | {sw['marginal_designs_per_s']:,.0f} designs/s | | |",
+         f"| chunks of the {sw['designs'][1]:,}-design sweep: computed / total (retried) | "
+         f"{sw['chunks']['computed']} / {sw['chunks']['total']} ({sw['chunks']['retried']}) | | |",
          f"| bound (`eigh` only, 1 process, batch {b['batch']}) | {b['bound_designs_per_s']:,.0f} designs/s | | |",
          f"| sweep / bound | {sw['per_bound']:.2f}× | ≥ 1.2× | {yes(sw['per_bound'] >= 1.2)} |",
          f"| sweep's compiled function in-process / bound | {b['forward_designs_per_s'] / b['bound_designs_per_s']:.0%} | | |",

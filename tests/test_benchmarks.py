@@ -17,7 +17,8 @@ from benchmarks import baseline_numpy, peer_numpy  # noqa: E402
 
 KEYS = ("baseline_designs_per_s", "forward_designs_per_s", "bound_designs_per_s", "grad_over_forward",
         "compile_s", "n_terms", "batch", "peer_designs_per_s", "peer_2p_designs_per_s", "forward_2p_over_peer_2p",
-        "value_grad_over_peer_fd", "tailor_grad_over_forward", "targets")
+        "value_grad_over_peer_fd", "tailor_grad_over_forward", "targets", "two_process", "engine_overhead", "sweep",
+        "sweeps", "old_pool_sweep", "user_path")
 N_TERMS = 6
 PEER = dict(n_terms=N_TERMS, n_modes=4, n_static=3)
 
@@ -119,11 +120,40 @@ def test_quick_run_prints_json_and_writes_a_report(tmp_path):
     assert vg["grad_rel_err_median"] < 1e-5 and vg["n_variables"] == 10
     assert out["reduced_vs_full_max_abs"] < 1e-6
     assert out["recompiled_for_new_batch"] is False
-    assert out["sweep"]["finite"] == out["sweep"]["n"]
+    # the 2p rows on the two Dask workers
+    assert out["two_process"]["64"]["forward_designs_per_s"] > 0 and out["two_process"]["64"]["bound_designs_per_s"] > 0
+    # engine overhead (quick: chunk 256, K = 2): the same chunks as plain loops and as engine tasks to a store
+    ov = out["engine_overhead"]
+    assert (ov["chunk"], ov["k"]) == (256, 2) and ov["designs"] == 2 * ov["k"] * ov["chunk"]
+    assert ov["max_abs_diff"] < 1e-9 and ov["finite"] == ov["designs"] and ov["retried"] == 0
+    assert ov["designs_per_s_a"] > 0 and ov["designs_per_s_b"] > 0 and ov["per_task_s"] > 0
+    assert ov["overhead"] == pytest.approx(1 - ov["designs_per_s_b"] / ov["designs_per_s_a"])
+    assert ov["designs_per_s_a"] == pytest.approx(ov["designs"] / np.mean(ov["wall_a_s"]))
+    assert ov["store_bytes"] > 0
+    # the sweep: 2 fresh workers, chunks streamed into a Zarr store by a fresh client process
+    sw = out["sweep"]
+    assert out["sweeps"]["256"] == sw and (sw["n"], sw["chunk"], sw["chunks"]) == (2048, 256, 8)
+    assert sw["finite"] == sw["n"]
+    assert sw["compiled_versions"] == [1, 1] and sw["retried"] == 0
+    assert sw["designs_per_s"] == pytest.approx(sw["n"] / sw["wall_s"])
+    assert sw["wall_over_old_pool"] == pytest.approx(out["old_pool_sweep"]["designs_per_s"] / sw["designs_per_s"])
+    assert out["old_pool_sweep"]["source"].endswith("af0c314")
+    assert len(sw["worker_peak_rss_mib"]) == 2 and min(sw["worker_peak_rss_mib"]) > 50
+    mon = sw["rss_monitor"]
+    assert mon["processes_at_peak"] >= 3  # the client and both workers were counted
+    assert sw["all_processes_peak_rss_mib"] > mon["runner_at_start_mib"] + max(sw["worker_peak_rss_mib"]) / 2
+    # the CLI's sweep (2 workers through the engine): every chunk computed, compilations per worker
+    usw = out["user_path"]["sweep"]
+    assert usw["chunks"] == {"total": 4, "computed": 4, "retried": 0}
+    assert set(usw["compilations_per_chunk"]) <= {"worker 0", "worker 1"}
+    assert sum(len(v) for v in usw["compilations_per_chunk"].values()) == 4
     assert {t["key"] for t in out["targets"]} >= {"forward_2p_over_peer_2p", "value_grad_over_peer_fd",
                                                     "grad_over_forward", "forward_over_bound"}
     text = report.read_text()
     assert "# jaxbeam benchmarks" in text
     for row in ("## Headline: targets", "competent numpy/scipy peer, both on 2 processes", "central differences",
-                "naive baseline", "## The competent numpy/scipy peer", "## Value + gradient", "| met |"):
+                "naive baseline", "## The competent numpy/scipy peer", "## Value + gradient", "| met |",
+                "2 Dask workers", "## Engine overhead at chunk 256", "| overhead 1 − b/a |",
+                "## 2,048-design sweep on the engine", "| peak RSS of all processes of the run |",
+                "| wall / the old pool's |", "| chunks of the 4,096-design sweep: computed / total (retried) | 4 / 4"):
         assert row in text, row
