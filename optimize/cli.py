@@ -66,8 +66,8 @@ def run_optimize(args) -> int:
             _say(args, res.summary())
             grid = _grid_check(args, cfg, res, eng, verbose)
     except ValueError:  # e.g. no scheduler at --scheduler: a run that never started leaves nothing behind
-        if not run.resumed and not any(run.path("starts").glob("start_*.pkl")):
-            shutil.rmtree(run.work, ignore_errors=True)
+        if not any(run.path("starts").glob("start_*.pkl")):
+            _discard_unstarted(run)
         raise
     except KeyboardInterrupt:
         if kind != "scipy":  # optax's multi-start is one batched run: nothing of it to keep
@@ -76,8 +76,7 @@ def run_optimize(args) -> int:
             return 130
         saved = len(list(run.path("starts").glob("start_*.pkl"))) if run.path("starts").exists() else 0
         print(f"jaxbeam: interrupted: {saved} of {drv.n_starts} starts are saved in {run.path('starts')}; continue "
-              f"with `jaxbeam optimize{' ' + str(args.problem) if args.problem else ''} --out {args.out} --resume`",
-              file=sys.stderr)
+              f"with `{_resume_command()}`", file=sys.stderr)
         return 130
     except ChunkFailed as err:
         print(f"jaxbeam: error: optimize: {err}; finished starts are saved in {run.path('starts')} (rerun with "
@@ -164,9 +163,9 @@ def _finish_optimize(args, cfg, res, grid, run, path, t_run) -> int:
     }
     extra.update(notes)
     rep = write_report(work, prob, res, grid=grid, title="jaxbeam optimize", extra=extra)
-    for f in run.path("starts").glob("start_*.pkl"):  # kept for --resume only; starts/*.json stay as the record
-        f.unlink()
     out = run.finish()
+    for f in (out / "starts").glob("start_*.pkl"):  # kept for --resume only; starts/*.json stay as the record
+        f.unlink()
     if args.json:
         print(json.dumps(rep, allow_nan=False))
     num = lambda v: "nan" if v is None else f"{v:.6g}"  # noqa: E731  (report.json writes NaN as null)
@@ -286,6 +285,20 @@ def spec_hash(kind: str, spec: dict, model, overrides: dict) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
 
+def _resume_command() -> str:
+    """The command line that was run, with ``--resume`` (and without ``--overwrite``): what continues it."""
+    import shlex
+
+    argv = [a for a in sys.argv[1:] if a not in ("--overwrite", "--resume")]
+    return "jaxbeam " + " ".join(shlex.quote(a) for a in argv) + " --resume"
+
+
+def _discard_unstarted(run) -> None:
+    """Remove the staging folder of a run refused or failed before it computed anything (a resumed run keeps it)."""
+    if not run.resumed:
+        shutil.rmtree(run.work, ignore_errors=True)
+
+
 #: a sweep's CSV export is written when it is at most this large (estimated); bigger sweeps are read from the store
 CSV_MAX_BYTES = 2 * 2**30
 
@@ -296,7 +309,15 @@ def run_sweep(args) -> int:
     from .config import check_scheduler, check_workers, load_sweep
     from .engine import ChunkFailed, engine
     from .outputs import atomic_write_json, prepare
-    from .store import SweepStore, check_fits, check_memory, csv_bytes_estimate, estimate_bytes, export_csv
+    from .store import (
+        StoreWriteError,
+        SweepStore,
+        check_fits,
+        check_memory,
+        csv_bytes_estimate,
+        estimate_bytes,
+        export_csv,
+    )
     from .sweep import SweepSpec, output_layout, run_to_store, track_modes
 
     if args.workers is not None:
@@ -311,7 +332,7 @@ def run_sweep(args) -> int:
     if args.json:  # stdout is sweep.json's object alone
         args.quiet = True
     overrides = {"theory": getattr(args, "theory", None), "solver": getattr(args, "solver", None)}
-    digest = spec_hash("sweep", cfg.spec, cfg.model, overrides)
+    digest = spec_hash("sweep", {**cfg.spec, "sampler": cfg.sampler.describe()}, cfg.model, overrides)
     n = cfg.n_designs
     run = prepare(args.out, command="sweep", spec_hash=digest, spec_summary=f"{args.sweep}, {n} designs",
                   resume=args.resume, overwrite=args.overwrite)
@@ -333,17 +354,25 @@ def run_sweep(args) -> int:
     n_columns = len(cfg.space.names) + sum(w for k, (w, _) in widths.items() if k != "mode_vectors")
     csv_size = csv_bytes_estimate(n, n_columns)
     small = csv_size <= CSV_MAX_BYTES
-    # refused before anything is computed: the store (and the CSV export) on disk, and what is held in memory at once
-    # (the chunks in flight, and for 1-D grids, tracked or plotted, every design)
-    check_fits(run.work, estimate_bytes(n, len(cfg.space.names), widths, chunk=cfg.chunk) + (csv_size if small else 0),
-               f"the sweep's {n:,} designs" + (" and their CSV export" if small else ""))
-    per_design = 8 * len(cfg.space.names) + sum(w * size for w, size in widths.values())
-    whole = cfg.track or (not args.no_plots and cfg.axes is not None and len(cfg.space.names) == 1)
-    # the client fetches one finished chunk at a time (the others wait on their workers): a few chunks at once
-    check_memory(per_design * (3 * cfg.chunk + (n if whole else 0)),
-                 f"the sweep's results ({cfg.chunk:,}-design chunks" + (", every design of the 1-D grid)"
-                                                                        if whole else ")"))
     store_path = run.path("sweep.zarr")
+    try:
+        # refused before anything is computed: the store (and the CSV export) on disk, and what is held in memory at once
+        # (the chunks in flight, and for 1-D grids, tracked or plotted, every design); a resumed sweep needs room for
+        # its missing chunks only
+        todo = (len(SweepStore.open(store_path).missing_chunks()) / max(1, -(-n // cfg.chunk))
+                if run.resumed and store_path.exists() else 1.0)
+        check_fits(run.work, int(todo * estimate_bytes(n, len(cfg.space.names), widths, chunk=cfg.chunk))
+                   + (csv_size if small else 0),
+                   f"the sweep's {n:,} designs" + (" and their CSV export" if small else ""))
+        per_design = 8 * len(cfg.space.names) + sum(w * size for w, size in widths.values())
+        whole = cfg.track or (not args.no_plots and cfg.axes is not None and len(cfg.space.names) == 1)
+        # the client fetches one finished chunk at a time (the others wait on their workers): a few chunks at once
+        check_memory(per_design * (3 * cfg.chunk + (n if whole else 0)),
+                     f"the sweep's results ({cfg.chunk:,}-design chunks" + (", every design of the 1-D grid)"
+                                                                            if whole else ")"))
+    except ValueError:  # refused: a run that never started leaves nothing behind
+        _discard_unstarted(run)
+        raise
     if run.resumed and store_path.exists():
         store = SweepStore.open(store_path)
         if store.spec_hash != digest:
@@ -368,20 +397,20 @@ def run_sweep(args) -> int:
             run_to_store(spec, cfg.sampler, store, engine=eng, progress=not args.quiet,
                          chunk_timeout=run_cfg.chunk_timeout, retries=run_cfg.retries, stats=stats)
     except ValueError:  # e.g. no scheduler at --scheduler: a run that never started leaves nothing behind
-        if not run.resumed and not store.completed().any():
-            shutil.rmtree(run.work, ignore_errors=True)
+        if not store.completed().any():
+            _discard_unstarted(run)
         raise
     except KeyboardInterrupt:
         done = int(store.completed().sum())
         print(f"jaxbeam: interrupted: {done} of {store.n_chunks} chunks are saved in {store_path}; continue with "
-              f"`jaxbeam sweep {args.sweep} --out {args.out} --resume`", file=sys.stderr)
+              f"`{_resume_command()}`", file=sys.stderr)
         return 130
     except ChunkFailed as err:
         done = int(store.completed().sum())
         print(f"jaxbeam: error: sweep: {err}; {done} of {store.n_chunks} chunks are saved in {store_path} "
               "(rerun with --resume to compute the rest)", file=sys.stderr)
         return 1
-    except OSError as err:
+    except StoreWriteError as err:
         done = int(store.completed().sum())
         print(f"jaxbeam: error: cannot write the sweep's results: {err.strerror or err}"
               f"{' (' + str(err.filename) + ')' if err.filename else ''}; {done} of {store.n_chunks} chunks are "
@@ -398,19 +427,20 @@ def run_sweep(args) -> int:
         else:
             _say(args, f"all {n:,} designs ok")
     files = {"store": str(run.final_path("sweep.zarr"))}
-    if cfg.track:
+    if cfg.track and "tracked_order" not in store.outputs:  # once: a resumed run may have done it already
         ds = store.dataset().load()
         if counts is not None and counts.get("invalid", 0):
             print("jaxbeam: warning: mode tracking skipped: invalid designs (NaN mode vectors) break the chain",
                   file=sys.stderr)
         else:
             perm = track_modes(ds["frequencies"].values, ds["mode_vectors"].values)
+            # tracked_order is added only after the frequencies are reordered: its presence says they are
             store.replace_output("frequencies", np.take_along_axis(ds["frequencies"].values, perm, axis=1))
             store.add_output("tracked_order", perm, unit="-", dims=("mode",),
                              long_name="solver index of each tracked branch (eigenvector continuity)")
             _say(args, "modes tracked by eigenvector continuity (tracked_order holds the solver index of each branch)")
-        if "mode_vectors" not in cfg.output_keys:
-            store.drop_output("mode_vectors")
+    if cfg.track and "mode_vectors" in store.outputs and "mode_vectors" not in cfg.output_keys:
+        store.drop_output("mode_vectors")
     if small:
         export_csv(store, run.path("sweep.csv"))
         files["csv"] = str(run.final_path("sweep.csv"))

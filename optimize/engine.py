@@ -93,9 +93,17 @@ class InProcess(Engine):
 
     def map(self, fn, items, on_result, *, chunk_timeout=None, retries=None, stats=None):
         for key, args in items:
-            on_result(key, fn(*args))
+            try:
+                result = fn(*args)
+            except Exception as err:  # the model's error, named as on a cluster (not the caller's own errors)
+                raise ChunkFailed(key, f"{type(err).__name__}: {err}") from err
+            on_result(key, result)
             if stats is not None:
                 stats["computed"] = stats.get("computed", 0) + 1
+
+
+def _n_workers(dask_scheduler=None) -> int:  # runs on the scheduler
+    return len(dask_scheduler.workers)
 
 
 def _processing_on(key: str, dask_scheduler=None):  # runs on the scheduler: (address, pid) of the worker running ``key``
@@ -106,7 +114,8 @@ def _processing_on(key: str, dask_scheduler=None):  # runs on the scheduler: (ad
 
 
 async def _remove_worker(address: str, dask_scheduler=None):  # runs on the scheduler
-    await dask_scheduler.remove_worker(address=address, stimulus_id="jaxbeam-chunk-timeout", close=True)
+    # close=False: a closed worker tells its nanny to stop too, and the cluster would lose the process for good
+    await dask_scheduler.remove_worker(address=address, stimulus_id="jaxbeam-chunk-timeout", close=False)
 
 
 class DaskEngine(Engine):
@@ -115,10 +124,21 @@ class DaskEngine(Engine):
     def __init__(self, client, description: str = "", local: bool = False):
         self.client, self.local = client, local
         self.description = description or f"Dask cluster at {client.scheduler.address}"
+        self._count, self._counted_at = 0, -1e9
+
+    def workers_now(self) -> int:
+        """Workers connected to the scheduler (asked at most every 2 s: a cluster may grow while a sweep runs)."""
+        now = time.monotonic()
+        if now - self._counted_at > 2.0:
+            count = _bounded(lambda: self.client.run_on_scheduler(_n_workers), 10.0)
+            if count is not None:
+                self._count = int(count)
+            self._counted_at = now
+        return self._count
 
     @property
     def n_workers(self) -> int:
-        return max(1, len(self.client.scheduler_info(n_workers=-1)["workers"]))
+        return max(1, self.workers_now())
 
     def map(self, fn, items, on_result, *, chunk_timeout=None, retries=None, stats=None):
         from distributed import wait
@@ -134,15 +154,14 @@ class DaskEngine(Engine):
         stats.setdefault("computed", 0)
         stats.setdefault("retried", [])
         client = self.client
-        window = 2 * self.n_workers
         source: Iterator = iter(items)
         pending: dict = {}  # future -> [key, args, attempt, started_at | None]
-        exhausted = False
+        exhausted, waited, t_wait = False, False, time.monotonic()
 
         def submit(key, args, attempt):
             fut = client.submit(fn, *args, pure=False, key=f"jaxbeam-{key}-{attempt}-{os.getpid()}-{time.monotonic_ns()}")
-            started = time.monotonic() if sum(p[3] is not None for p in pending.values()) < self.n_workers else None
-            pending[fut] = [key, args, attempt, started]
+            pending[fut] = [key, args, attempt, None]
+            start_clocks()
 
         def again(fut, why: str):
             key, args, attempt, _ = pending.pop(fut)
@@ -151,13 +170,19 @@ class DaskEngine(Engine):
             stats["retried"].append({"chunk": key, "attempt": attempt + 1, "why": why})
             submit(key, args, attempt + 1)
 
-        def start_next():
-            waiting = [p for p in pending.values() if p[3] is None]
-            if waiting:
-                waiting[0][3] = time.monotonic()
+        def start_clocks():
+            """Chunks are timed from when one can run: as many clocks as workers (none while there are none)."""
+            free = self.workers_now() - sum(p[3] is not None for p in pending.values())
+            for p in pending.values():
+                if free <= 0:
+                    break
+                if p[3] is None:
+                    p[3], free = time.monotonic(), free - 1
+
 
         try:
             while True:
+                window = 2 * max(1, self.workers_now())  # follows a cluster that grows or shrinks
                 while not exhausted and len(pending) < window:
                     try:
                         key, args = next(source)
@@ -182,7 +207,7 @@ class DaskEngine(Engine):
                         fut.release()
                         on_result(key, result)
                         stats["computed"] += 1
-                        start_next()
+                        start_clocks()
                     elif status == "error":
                         err = fut.exception()
                         if type(err).__name__ == "KilledWorker":  # the worker(s) running it died: submit again
@@ -198,8 +223,14 @@ class DaskEngine(Engine):
                     again(fut, f"timed out after {chunk_timeout:g} s")
                 if hung:  # the hung worker's other chunks were moved to the others: every clock starts again
                     for p in pending.values():
-                        p[3] = now if p[3] is not None else None
-                    start_next()
+                        p[3] = None
+                    self._counted_at = -1e9
+                    start_clocks()
+                elif not any(p[3] is not None for p in pending.values()):
+                    start_clocks()  # workers may have joined since
+                    if self.workers_now() == 0 and not waited and now - t_wait > 30:
+                        print(f"jaxbeam: note: waiting for workers to join {self.description}", file=sys.stderr)
+                        waited = True
         except (KeyboardInterrupt, FutureCancelledError):
             self._cancel(pending)
             raise
@@ -208,26 +239,44 @@ class DaskEngine(Engine):
             raise
 
     def _abandon(self, fut) -> None:
-        """Cancel a hung chunk and take the worker that holds it out of the cluster: the scheduler forgets it (its
-        other chunks go to the other workers at once) and, on a cluster started here, the process is killed so its
-        nanny starts a fresh one (a stopped process cannot be asked to stop)."""
-        try:
-            where, pid = self.client.run_on_scheduler(_processing_on, fut.key)
-        except Exception:  # noqa: BLE001 - a scheduler that cannot answer: the retry still goes ahead
-            where, pid = None, None
+        """Cancel a hung chunk and take the worker that holds it out. On a cluster started here its process is
+        killed (a stopped process cannot be asked to stop): its connections close, so the scheduler drops it and
+        gives its other chunks to the other workers at once, and its nanny starts a fresh process. On another
+        cluster its nanny restarts it, or, without a nanny, the scheduler stops giving it work. Every call to the
+        scheduler here has a timeout: a hung worker must not hang the client too."""
+        where, pid = _bounded(lambda: self.client.run_on_scheduler(_processing_on, fut.key), 20.0) or (None, None)
         fut.cancel()
         if where is None:
             return
-        with contextlib.suppress(Exception):
-            self.client.run_on_scheduler(_remove_worker, where)
         if self.local and pid:
             with contextlib.suppress(OSError):
                 os.kill(pid, signal.SIGKILL)
+            return
+        restarted = _bounded(lambda: self.client.restart_workers([where], timeout=30, raise_for_error=True), 40.0)
+        if restarted is None:  # no nanny, or it did not answer
+            _bounded(lambda: self.client.run_on_scheduler(_remove_worker, where), 20.0)
 
     def _cancel(self, pending: dict) -> None:
         with contextlib.suppress(Exception):
             self.client.cancel(list(pending), force=True)
         pending.clear()
+
+
+def _bounded(call: Callable, timeout: float):
+    """``call()`` in a daemon thread, waited for at most ``timeout`` s; its result, or ``None`` when it raised or
+    did not answer in time (the thread is left to finish on its own)."""
+    import threading
+
+    box: list = []
+
+    def run():
+        with contextlib.suppress(Exception):
+            box.append(call())
+
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    t.join(timeout)
+    return box[0] if box else None
 
 
 def _quiet_dask_logs() -> None:

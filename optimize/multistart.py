@@ -21,6 +21,10 @@ import numpy as np
 
 from .drivers import OptimizeResult, Problem, minimize_scipy
 
+#: seconds one start may run on a worker before it is called hung (a start is one scipy minimisation: seconds to
+#: minutes; the limit only catches a stopped or deadlocked worker)
+START_TIMEOUT = 3600.0
+
 
 def start_points(problem: Problem, n_starts: int, seed: int) -> list[np.ndarray | None]:
     """The ``n_starts`` start designs: ``None`` (the initial design), then Latin-hypercube points."""
@@ -99,7 +103,8 @@ def run_starts(problem: Problem, method: str, *, n_starts: int, seed: int, maxit
     items = ((k, (problem, method, points[k], maxiter)) for k in range(n_starts) if k not in results)
     run_stats: dict = {}
     try:
-        engine.map(start_task, items, keep, chunk_timeout=chunk_timeout, retries=retries, stats=run_stats)
+        engine.map(start_task, items, keep, chunk_timeout=START_TIMEOUT if chunk_timeout is None else chunk_timeout,
+                   retries=retries, stats=run_stats)
     finally:
         bar.close()
         if stats is not None:

@@ -328,7 +328,9 @@ def prepare(out: str | os.PathLike, *, command: str, spec_hash: str, spec_summar
     out_manifest = _read_manifest(out) if out.is_dir() else None
     out_entries = _entries(out) if out.is_dir() else []
     out_complete = same(out_manifest) and out_manifest.get("status") == _COMPLETE
-    if out_entries and not overwrite and not same(out_manifest):
+    # resuming this very run (started with --overwrite, or beside foreign files): DIR was already judged when it began
+    continuing = resume and partial.is_dir() and same(_read_manifest(partial))
+    if out_entries and not overwrite and not continuing and not same(out_manifest):
         if isinstance(out_manifest, dict):
             if out_manifest.get("command") == command:
                 raise OutputError(f"{out} holds the results of a different {noun} ({_spec_words(out_manifest)}; "
@@ -339,7 +341,7 @@ def prepare(out: str | os.PathLike, *, command: str, spec_hash: str, spec_summar
         shown = ", ".join(out_entries[:3]) + (", …" if len(out_entries) > 3 else "")
         raise OutputError(f"{out} already holds files not written by `jaxbeam {command}` ({shown}{why}); "
                           f"{refuse_tail}")
-    if out_entries and os.path.lexists(prev) and not overwrite:
+    if out_entries and os.path.lexists(prev) and not overwrite and not continuing:
         prev_manifest = _read_manifest(prev) if prev.is_dir() else None
         if not isinstance(prev_manifest, dict) and (not prev.is_dir() or _entries(prev)):
             raise OutputError(f"{prev} holds files not written by jaxbeam, and a finished run replaces it; move it "

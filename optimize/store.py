@@ -110,6 +110,11 @@ def _normalise_outputs(outputs: Mapping[str, Mapping]) -> dict[str, dict]:
     return out
 
 
+class StoreWriteError(OSError):
+    """Writing a chunk to the store failed (a full disk, a vanished folder): the chunk is not marked complete and
+    every chunk marked before it is intact, so ``--resume`` continues once the cause is removed."""
+
+
 class SweepStore:
     """A sweep's results on disk (see the module docstring). Build with :meth:`create` or :meth:`open`."""
 

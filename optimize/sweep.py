@@ -151,11 +151,13 @@ def progress_bar(total: int, *, enabled: bool, initial: int = 0, desc: str = "sw
 
 def _who() -> str:
     """The worker evaluating a chunk: its Dask worker name, or ``"main"`` in the caller's process."""
+    if "distributed" not in sys.modules:  # not on a Dask worker (and no reason to import Dask in this process)
+        return "main"
     try:
         from distributed import get_worker
 
         return f"worker {get_worker().name}"
-    except (ImportError, ValueError):
+    except ValueError:
         return "main"
 
 
@@ -269,6 +271,8 @@ def run_to_store(spec: SweepSpec, sampler, store, *, engine, progress: bool = Fa
     ``resumed`` (chunks the store already held), ``retried`` and ``compilations`` (as :func:`evaluate`); it is
     filled also when the call is interrupted."""
 
+    from .store import StoreWriteError
+
     if store.chunk != spec.chunk or store.n_designs != sampler.n:
         raise ValueError(f"the store holds {store.n_designs} designs in chunks of {store.chunk}; the sweep has "
                          f"{sampler.n} in chunks of {spec.chunk}")
@@ -281,7 +285,10 @@ def run_to_store(spec: SweepSpec, sampler, store, *, engine, progress: bool = Fa
 
     def write(i, reply):
         x, out, n_compiled, who = reply
-        store.write_chunk(i, x, out)
+        try:
+            store.write_chunk(i, x, out)
+        except OSError as err:
+            raise StoreWriteError(err.errno, err.strerror or str(err), err.filename) from err
         done_chunks.append(i)
         counts.setdefault(who, []).append(n_compiled)
         if run_stats.get("retried"):

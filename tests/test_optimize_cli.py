@@ -192,3 +192,65 @@ def test_sensitivity_table_rows_are_variables_and_filters_work():
     assert rows == ["variable,value,dln_damping_1,d_damping_1", f"kv,0.1,{4.0 * 0.1 / 0.2!r},4.0"]
     with pytest.raises(ValueError, match="unknown sensitivity output 'dampin'"):
         tab.select(outputs=["dampin"])
+
+
+SMALL_SWEEP = ('[model]\nbase = "box-beam"\nn_terms = 4\nn_frequencies = 2\n'
+               '[variables]\nply_angle = { lower = 0.0, upper = 90.0, levels = 40 }\n'
+               '[run]\nchunk = 8\n[output]\nkeys = ["frequencies", "mass"]\n')
+
+
+def test_interrupted_in_process_sweep_resumes_only_the_missing_chunks(tmp_path, monkeypatch, capsys):
+    import xarray as xr
+
+    from optimize.store import SweepStore
+
+    toml = tmp_path / "s.toml"
+    toml.write_text(SMALL_SWEEP)
+    assert main(["sweep", str(toml), "--out", str(tmp_path / "ref"), "--quiet", "--no-plots"]) == 0
+    real_write, written = SweepStore.write_chunk, []
+
+    def interrupted(self, i, x, out):  # Ctrl-C while the third chunk is written
+        if len(written) == 2:
+            raise KeyboardInterrupt
+        real_write(self, i, x, out)
+        written.append(i)
+
+    monkeypatch.setattr(SweepStore, "write_chunk", interrupted)
+    out = tmp_path / "out"
+    assert main(["sweep", str(toml), "--out", str(out), "--quiet", "--no-plots"]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "2 of 5 chunks are saved" in err[0] and "--resume" in err[0]
+    assert not out.exists() and (tmp_path / "out.partial" / "sweep.zarr").is_dir()
+    monkeypatch.setattr(SweepStore, "write_chunk", real_write)
+    # a plain rerun neither discards nor silently continues the interrupted one
+    assert main(["sweep", str(toml), "--out", str(out), "--quiet"]) == 2
+    assert "pass --resume to continue it" in capsys.readouterr().err
+    # a changed sweep is not continued
+    changed = tmp_path / "changed.toml"
+    changed.write_text(SMALL_SWEEP.replace("levels = 40", "levels = 41"))
+    assert main(["sweep", str(changed), "--out", str(out), "--quiet", "--resume"]) == 2
+    assert "different" in capsys.readouterr().err
+    assert main(["sweep", str(toml), "--out", str(out), "--quiet", "--no-plots", "--resume"]) == 0
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["chunks"]["resumed"] == 2 and meta["chunks"]["computed_this_run"] == 3
+    a, b = xr.open_zarr(out / "sweep.zarr"), xr.open_zarr(tmp_path / "ref" / "sweep.zarr")
+    for k in ("ply_angle", "frequencies", "mass", "status"):
+        np.testing.assert_array_equal(a[k].values, b[k].values)
+    assert (out / "sweep.csv").read_text() == (tmp_path / "ref" / "sweep.csv").read_text()
+    # the same sweep again replaces the results and keeps the previous ones
+    assert main(["sweep", str(toml), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    assert (tmp_path / "out.prev" / "sweep.json").is_file()
+    capsys.readouterr()
+    assert main(["sweep", str(toml), "--out", str(out), "--resume"]) == 0  # complete: nothing to do
+    assert "already holds the complete results" in capsys.readouterr().out
+
+
+def test_a_sweep_larger_than_the_disk_is_refused_before_it_starts(tmp_path, capsys):
+    toml = tmp_path / "big.toml"
+    toml.write_text(SMALL_SWEEP.replace("[variables]\nply_angle = { lower = 0.0, upper = 90.0, levels = 40 }",
+                                        '[variables]\nply_angle = { lower = 0.0, upper = 90.0 }\n'
+                                        '[sampling]\nmethod = "lhs"\nn = 100000000000').replace("chunk = 8", "chunk = 4096"))
+    assert main(["sweep", str(toml), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    line = capsys.readouterr().err.strip()
+    assert "100,000,000,000 designs" in line and "uncompressed but only" in line and "free" in line
+    assert not (tmp_path / "out.partial").exists() and not (tmp_path / "out").exists()  # nothing left behind
