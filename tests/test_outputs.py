@@ -340,3 +340,15 @@ def test_describe_oserror():
     assert outputs.describe_oserror(err, "write results.partial/sweep.csv") == (
         "cannot write results.partial/sweep.csv: No space left on device")
     assert outputs.describe_oserror(OSError("odd"), "finish results") == "cannot finish results: odd"
+
+
+def test_an_interrupted_overwrite_run_is_resumed_not_refused(tmp_path):
+    out = tmp_path / "res"
+    run_once(out, "A", spec=SPEC_A)
+    first = prepare(out, command="sweep", spec_hash=SPEC_B, overwrite=True)  # interrupted: never finished
+    (first.work / "chunk.bin").write_bytes(b"done")
+    run = prepare(out, command="sweep", spec_hash=SPEC_B, resume=True)  # as the interrupt message says
+    assert run.resumed and (run.work / "chunk.bin").read_bytes() == b"done"
+    run.finish()
+    assert json.loads((out / ".jaxbeam-run.json").read_text())["spec_hash"] == SPEC_B
+    assert json.loads((tmp_path / "res.prev" / ".jaxbeam-run.json").read_text())["spec_hash"] == SPEC_A
