@@ -55,6 +55,7 @@ def test_sweep_file_end_to_end(tmp_path, capsys):
     assert not (tmp_path / "sweep.npz").exists()  # retired in favour of the Zarr store
 
 
+@pytest.mark.slow  # > 5 s cold: CI's slow phase keeps the default run under 5 minutes
 def test_tracked_1d_sweep(tmp_path):
     toml = tmp_path / "s.toml"
     toml.write_text(

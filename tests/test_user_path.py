@@ -125,6 +125,7 @@ def test_bad_solver_settings_are_refused():
         parse_design({**d.raw, "analysis": {"retained_modes": 6}}, source="x")
 
 
+@pytest.mark.slow  # > 5 s cold: CI's slow phase keeps the default run under 5 minutes
 def test_closed_loop_command_honours_the_recorded_solver(tmp_path, capsys):
     """`jaxbeam closed-loop optimum.toml` evaluates the way the optimizer did ([analysis] solver), and
     `--solver full` gives the reference within the reduced model's accuracy."""
