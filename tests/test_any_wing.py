@@ -245,7 +245,9 @@ def test_sweep_over_a_design_file(tmp_path, wing):
     rc = main(["sweep", str(EXAMPLES / "wing_sweep.toml"), "--out", str(tmp_path), "--no-plots", "--quiet"])
     assert rc == 0
     with open(tmp_path / "sweep.csv", newline="") as fh:
+        units = fh.readline()  # the first line: "# units: cas_theta=deg, …"
         rows = list(csv.reader(fh))
+    assert units.startswith("# units: cas_theta=deg")
     head, body = rows[0], rows[1:]
     assert len(body) == 25
     meta = json.loads((tmp_path / "sweep.json").read_text())
