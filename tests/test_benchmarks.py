@@ -155,5 +155,5 @@ def test_quick_run_prints_json_and_writes_a_report(tmp_path):
                 "naive baseline", "## The competent numpy/scipy peer", "## Value + gradient", "| met |",
                 "2 Dask workers", "## Engine overhead at chunk 256", "| overhead 1 − b/a |",
                 "## 2,048-design sweep on the engine", "| peak RSS of all processes of the run |",
-                "| wall / the old pool's |", "| chunks of the 4,096-design sweep: computed / total (retried) | 4 / 4"):
+                "| wall / the old pool's recorded wall |", "| chunks of the 4,096-design sweep: computed / total (retried) | 4 / 4"):
         assert row in text, row
