@@ -64,10 +64,17 @@ def reference(tmp_path_factory):
     return x, evaluate(spec, x)
 
 
+def _as_a_terminal_job() -> None:  # in the child, before exec
+    # a shell that runs CI in the background (`cmd &`, no job control) ignores SIGINT for it and all it starts; a
+    # job started from a terminal has the default disposition, so Python turns Ctrl-C into KeyboardInterrupt
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(args, **kw) -> subprocess.Popen:
-    """``jaxbeam ARGS`` in a new session (its own process group, as a shell starts a job)."""
+    """``jaxbeam ARGS`` in a new session (its own process group, as a shell starts a job from a terminal)."""
     return subprocess.Popen([sys.executable, "-m", "jaxbeam.cli", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True, **kw)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_as_a_terminal_job, **kw)
 
 
 @contextlib.contextmanager
